@@ -1,0 +1,13 @@
+"""mjtrack: 3-D human motion tracking in monocular video with an articulated MuJoCo body.
+
+A re-implementation of Yamamoto, Kawada, Kondo and Koshikawa, "Human Motion Analysis Based on a
+Robot Arm Model" (1995): joint velocities are estimated from spatio-temporal image gradients
+through the model's point Jacobians, frame by frame.
+"""
+
+import os
+
+# MuJoCo reads its OpenGL backend once, on import: default to headless EGL.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+__version__ = "0.1.0"

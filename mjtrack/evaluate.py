@@ -1,0 +1,124 @@
+"""Accuracy of a result against ground truth: joint RMSE, root error, MPJPE, lost frames."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .errors import MjtrackError
+from .model import BodyModel
+
+#: A frame counts as past the bound when an estimated joint is off by more than this, degrees.
+LOST_DEGREES = 10.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Evaluation:
+    """Errors of a result against the truth over the frames both hold.
+
+    Attributes
+    ----------
+    frames : int
+        Frames compared.
+    joint_rmse : float
+        RMS error of the estimated joint angles, degrees.
+    root_error : float
+        Mean distance between the estimated and true pelvis positions, mm.
+    root_error_max : float
+        Largest such distance, mm.
+    mpjpe : float
+        Mean per-joint position error over the keypoints the estimated parameters explain, mm.
+    keypoints : tuple of str
+        Those keypoints.
+    past_bound : tuple of int
+        Frames where an estimated joint is off by more than :data:`LOST_DEGREES`.
+    per_joint : dict of str to float
+        RMS error per estimated joint, degrees.
+    """
+
+    frames: int
+    joint_rmse: float
+    root_error: float
+    root_error_max: float
+    mpjpe: float
+    keypoints: tuple
+    past_bound: tuple
+    per_joint: dict
+
+    def summary(self) -> str:
+        past = ", ".join(map(str, self.past_bound[:20])) + (" ..." if len(self.past_bound) > 20 else "")
+        lines = [
+            f"frames compared      {self.frames}",
+            f"joint RMSE           {self.joint_rmse:.2f} degrees",
+            f"root error           {self.root_error:.1f} mm (max {self.root_error_max:.1f})",
+            f"MPJPE                {self.mpjpe:.1f} mm over {len(self.keypoints)} keypoints",
+            f"frames past {LOST_DEGREES:g} deg  {len(self.past_bound)}" + (f": {past}" if past else ""),
+        ]
+        worst = sorted(self.per_joint.items(), key=lambda kv: -kv[1])[:5]
+        if worst:
+            lines.append("worst joints         " + ", ".join(f"{k} {v:.2f}" for k, v in worst))
+        return "\n".join(lines)
+
+
+def _chain_joints(model: BodyModel, body: int) -> set[str]:
+    m = model.model
+    names = set()
+    while body > 0:
+        for j in range(m.body_jntadr[body], m.body_jntadr[body] + m.body_jntnum[body]):
+            names.add(model.joint_names[j])
+        body = int(m.body_parentid[body])
+    return names
+
+
+def evaluate(model: BodyModel, result: dict, truth: dict) -> Evaluation:
+    """Compare a result file's arrays with a truth file's (see :mod:`mjtrack.result`)."""
+    if list(result["joint_names"]) != list(truth["joint_names"]):
+        raise MjtrackError("result and truth have different joints (a different body model)")
+    common, ri, ti = np.intersect1d(result["frames"], truth["frames"], return_indices=True)
+    if not len(common):
+        raise MjtrackError("result and truth share no frames")
+    q = result["qpos"][ri]
+    qt = truth["qpos"][ti]
+    m = model.model
+    params = {str(p) for p in result["param_names"]}
+    if "root_forward" in params:
+        params |= {"root_x", "root_y"}
+    hinge = [n for n in model.hinge_joints() if n in params]
+    per_joint = {}
+    err = np.zeros((len(common), 0))
+    if hinge:
+        adr = [m.jnt_qposadr[model.joint_id(n)] for n in hinge]
+        err = np.degrees(q[:, adr] - qt[:, adr])
+        per_joint = {n: float(np.sqrt(np.mean(err[:, i] ** 2))) for i, n in enumerate(hinge)}
+    joint_rmse = float(np.sqrt(np.mean(err**2))) if err.size else math.nan
+    past = tuple(int(f) for f in common[np.any(np.abs(err) > LOST_DEGREES, axis=1)]) if err.size else ()
+    root = [m.jnt_qposadr[model.joint_id(n)] for n in ("root_x", "root_y", "root_z")
+            if n in model.joint_names]  # fmt: skip
+    root_d = np.linalg.norm(q[:, root] - qt[:, root], axis=1) * 1000 if root else np.zeros(1)
+    # Keypoints explained by the estimate: every joint above them that moves in the truth is
+    # estimated (the paper's profiles leave the far limbs out).
+    moving = {
+        n
+        for j, n in enumerate(model.joint_names)
+        if np.ptp(qt[:, m.jnt_qposadr[j]]) > (math.radians(0.5) if m.jnt_type[j] == 3 else 1e-3)
+    }
+    keep = [
+        i
+        for i, s in enumerate(model.keypoint_ids)
+        if (_chain_joints(model, int(m.site_bodyid[s])) & moving) <= params
+    ]
+    kp = np.stack([model.keypoints(x) for x in q])[:, keep]
+    kpt = truth["keypoints"][ti][:, keep]
+    mpjpe = float(np.linalg.norm(kp - kpt, axis=2).mean() * 1000) if keep else math.nan
+    return Evaluation(
+        frames=len(common),
+        joint_rmse=joint_rmse,
+        root_error=float(root_d.mean()),
+        root_error_max=float(root_d.max()),
+        mpjpe=mpjpe,
+        keypoints=tuple(model.keypoint_names[i] for i in keep),
+        past_bound=past,
+        per_joint=per_joint,
+    )

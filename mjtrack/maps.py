@@ -1,0 +1,177 @@
+"""Region and depth maps of the posed model (the paper's Z-buffer render, Section 3).
+
+The region map says which body each pixel shows (occlusion included, -1 for background); the
+depth map gives the camera z of the visible surface. Two ways give the same maps:
+
+- :class:`RaycastMaps` casts one ray per pixel of the model's bounding box with
+  ``mj_multiRay``: no OpenGL, and the faster at the image sizes used here;
+- :class:`RenderMaps` renders one offscreen pass with MuJoCo's segmentation and ID-colour flags
+  and reads colour and depth back together with ``mjr_readPixels``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+
+from .camera import Camera
+from .model import BODY_GROUP, BodyModel
+
+
+@dataclasses.dataclass(frozen=True)
+class Maps:
+    """Region and depth maps.
+
+    Attributes
+    ----------
+    body : (H, W) ndarray of int16
+        Body id per pixel, -1 where the model is not seen.
+    depth : (H, W) ndarray of float32
+        Camera z of the visible model surface, m; ``inf`` on background.
+    """
+
+    body: np.ndarray
+    depth: np.ndarray
+
+
+def _bounding_box(model: BodyModel, data: mujoco.MjData, camera: Camera, pad: int = 2):
+    """Pixel rectangle (u0, v0, u1, v1), exclusive ends, that holds the model's projection."""
+    m = model.model
+    g = np.flatnonzero(model.body_geom_mask)
+    centres = data.geom_xpos[g]
+    radii = m.geom_rbound[g]
+    pc = camera.to_camera(centres)
+    z = pc[:, 2]
+    if np.any(z - radii <= 1e-3):  # the model reaches behind the camera: use the whole image
+        return 0, 0, camera.width, camera.height
+    # The extreme x/z over a sphere is the tangent from the camera in the x-z plane (y alike).
+    cx, cy = camera.centre
+    span = []
+    for axis, c in ((0, cx), (1, cy)):
+        theta = np.arctan2(pc[:, axis], z)
+        alpha = np.arcsin(np.minimum(radii / np.hypot(pc[:, axis], z), 1.0))
+        lo = np.clip(theta - alpha, -1.5, 1.5)
+        hi = np.clip(theta + alpha, -1.5, 1.5)
+        span.append((c + camera.focal * np.tan(lo).min(), c + camera.focal * np.tan(hi).max()))
+    (lu, hu), (lv, hv) = span
+    u0 = int(np.clip(np.floor(lu) - pad, 0, camera.width))
+    u1 = int(np.clip(np.ceil(hu) + pad + 1, 0, camera.width))
+    v0 = int(np.clip(np.floor(lv) - pad, 0, camera.height))
+    v1 = int(np.clip(np.ceil(hv) + pad + 1, 0, camera.height))
+    return u0, v0, u1, v1
+
+
+class RaycastMaps:
+    """Region and depth maps by ray casting (``mj_multiRay``) over the model's bounding box."""
+
+    def __init__(self, model: BodyModel):
+        self.model = model
+        self._group = np.zeros(6, np.uint8)
+        self._group[BODY_GROUP] = 1
+        self._any_group = not (model.model.geom_group == BODY_GROUP).any()
+        self._geom_body = model.model.geom_bodyid.astype(np.int16)
+
+    def __call__(self, data: mujoco.MjData, camera: Camera) -> Maps:
+        """Maps of the model posed in ``data`` (kinematics done) seen by ``camera``."""
+        W, H = camera.width, camera.height
+        body = np.full((H, W), -1, np.int16)
+        depth = np.full((H, W), np.inf, np.float32)
+        u0, v0, u1, v1 = _bounding_box(self.model, data, camera)
+        if u1 <= u0 or v1 <= v0:
+            return Maps(body, depth)
+        vv, uu = np.mgrid[v0:v1, u0:u1]
+        uv = np.stack([uu.ravel(), vv.ravel()], axis=1).astype(float)
+        vec = np.ascontiguousarray(camera.rays(uv)).ravel()
+        n = len(uv)
+        geomid = np.empty(n, np.int32)
+        dist = np.empty(n)
+        group = None if self._any_group else self._group
+        mujoco.mj_multiRay(self.model.model, data, camera.position, vec, group, 1, -1, geomid, dist,
+                           None, n, 1e6)  # fmt: skip
+        hit = geomid >= 0
+        # The rays have unit camera z, so the distance along them is the camera depth.
+        sub_body = np.full(n, -1, np.int16)
+        sub_body[hit] = self._geom_body[geomid[hit]]
+        sub_depth = np.where(hit, dist, np.inf).astype(np.float32)
+        body[v0:v1, u0:u1] = sub_body.reshape(v1 - v0, u1 - u0)
+        depth[v0:v1, u0:u1] = sub_depth.reshape(v1 - v0, u1 - u0)
+        return Maps(body, depth)
+
+
+class RenderMaps:
+    """Region and depth maps from one offscreen render pass (needs OpenGL, e.g. MUJOCO_GL=egl).
+
+    Parameters
+    ----------
+    model : BodyModel
+    width, height : int
+        Image size, pixels.
+    """
+
+    def __init__(self, model: BodyModel, width: int, height: int):
+        from .render import GLContext  # imported here: OpenGL only when this class is used
+
+        self.model = model
+        m = model.model
+        self.width, self.height = width, height
+        self._ctx = GLContext(m, width, height)
+        self._scene = mujoco.MjvScene(m, maxgeom=max(1000, 2 * m.ngeom))
+        self._option = mujoco.MjvOption()
+        self._option.geomgroup[:] = 0
+        self._option.geomgroup[BODY_GROUP] = 1
+        self._option.sitegroup[:] = 0
+        self._cam = mujoco.MjvCamera()
+        self._cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self._cam.fixedcamid = model.cam_id
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
+        self._rgb = np.empty((height, width, 3), np.uint8)
+        self._depth = np.empty((height, width), np.float32)
+
+    def __call__(self, data: mujoco.MjData, camera: Camera) -> Maps:
+        m = self.model.model
+        set_mujoco_camera(m, data, self.model.cam_id, camera)
+        mujoco.mjv_updateScene(m, data, self._option, None, self._cam,
+                               mujoco.mjtCatBit.mjCAT_ALL, self._scene)  # fmt: skip
+        with self._ctx.current():
+            mujoco.mjr_render(self._ctx.rect, self._scene, self._ctx.con)
+            mujoco.mjr_readPixels(self._rgb, self._depth, self._ctx.rect, self._ctx.con)
+        seg = (
+            self._rgb[..., 0].astype(np.int32)
+            | (self._rgb[..., 1].astype(np.int32) << 8)
+            | (self._rgb[..., 2].astype(np.int32) << 16)
+        )
+        seg_to_body = np.full(self._scene.ngeom + 1, -1, np.int16)
+        for i in range(self._scene.ngeom):
+            g = self._scene.geoms[i]
+            if g.segid >= 0 and g.objtype == mujoco.mjtObj.mjOBJ_GEOM:
+                seg_to_body[g.segid + 1] = m.geom_bodyid[g.objid]
+        body = seg_to_body[np.clip(seg, 0, self._scene.ngeom)][::-1]
+        depth = linear_depth(m, self._depth)[::-1]
+        depth = np.where(body >= 0, depth, np.inf).astype(np.float32)
+        return Maps(np.ascontiguousarray(body), np.ascontiguousarray(depth))
+
+    def close(self) -> None:
+        self._ctx.close()
+
+
+def linear_depth(m: mujoco.MjModel, buffer: np.ndarray) -> np.ndarray:
+    """Camera z, m, from an OpenGL depth buffer read with MuJoCo's zero-far depth map."""
+    extent = m.stat.extent
+    near = np.float64(m.vis.map.znear * extent)
+    far = np.float64(m.vis.map.zfar * extent)
+    c = -0.5 * (-(far + near) / (far - near)) - 0.5
+    d = -0.5 * (-(2 * far * near) / (far - near))
+    return (d / (buffer.astype(np.float64) + c)).astype(np.float32)
+
+
+def set_mujoco_camera(m: mujoco.MjModel, data: mujoco.MjData, cam_id: int, camera: Camera) -> None:
+    """Place world camera ``cam_id`` at ``camera``'s pose and field of view, in model and data."""
+    pos, quat = camera.mujoco_pose()
+    m.cam_pos[cam_id] = pos
+    m.cam_quat[cam_id] = quat
+    m.cam_fovy[cam_id] = camera.fovy
+    mujoco.mj_camlight(m, data)  # mj_kinematics does not update cameras

@@ -1,0 +1,129 @@
+"""``mjtrack run``: track a sequence folder and write a result file."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from .errors import MjtrackError
+from .io import write_npz
+from .params import ParamSet, resolve
+from .result import SCHEMA_VERSION, keypoint_series
+from .sequence import Sequence
+from .settings import format_settings
+from .tracker import STAGES, FrameLog, Track, Tracker, track
+
+
+@dataclasses.dataclass(frozen=True)
+class RunResult:
+    """What a run produced: the series and the result arrays as written."""
+
+    track: Track
+    params: ParamSet
+    arrays: dict
+
+
+def run_sequence(
+    seq: Sequence,
+    *,
+    params: str | None = None,
+    start: int | None = None,
+    direction: str | None = None,
+    options: dict | None = None,
+    warn: Callable[[str], None] | None = None,
+    on_frame: Callable[[FrameLog], None] | None = None,
+    frames: list[int] | None = None,
+) -> RunResult:
+    """Track ``seq``; the arguments override its settings.
+
+    Parameters
+    ----------
+    seq : Sequence
+    params : str, optional
+        A profile or comma-separated joints (``--params``).
+    start : int, optional
+        The start frame (its pose must be the settings' pose).
+    direction : {"forward", "backward", "both"}, optional
+    options : dict, optional
+        Tracker options (see :class:`mjtrack.tracker.TrackOptions`).
+    warn : callable, optional
+        Receives one-line warnings.
+    on_frame : callable, optional
+        Called with each frame's log.
+    frames : list of int, optional
+        Track only these frames (default: all of the sequence).
+    """
+    ts = seq.track_settings
+    where = f"{seq.settings_path}: [track]"
+    spec = params if params is not None else ts.get("params", "full")
+    start = seq.start if start is None else start
+    if start not in seq.frames:
+        raise MjtrackError(f"--start {start}: not a frame of {seq.folder} "
+                           f"(frames {seq.frames[0]} to {seq.frames[-1]})")  # fmt: skip
+    direction = direction or ts.get("direction", "forward")
+    side = ts.get("side", "auto")
+    if side == "auto":
+        side = seq.model.camera_side(seq.q0, seq.camera_at(start).position)
+    bodies = ts.get("bodies")
+    if isinstance(bodies, str):
+        bodies = [b.strip() for b in bodies.split(",") if b.strip()]
+    pset = resolve(seq.model, spec, side=side, bodies=bodies,
+                   where="--params" if params is not None else f"{where} params")  # fmt: skip
+    opts = seq.track_options(**(options or {}))
+    tracker = Tracker(seq.model, pset, options=opts, warn=warn)
+    frames = seq.frames if frames is None else frames
+    tr = track(tracker, frames, seq.load, seq.camera_at, seq.q0, start=start, direction=direction,
+               on_frame=on_frame)  # fmt: skip
+    if not np.all(np.isfinite(tr.qpos)):
+        raise MjtrackError(f"{seq.folder}: tracking produced non-finite poses")
+    settings = dict(seq.settings)
+    settings["track"] = {**ts, "params": spec, "start": start, "direction": direction, "side": side}
+    arrays = result_arrays(seq, tr, pset, settings)
+    return RunResult(tr, pset, arrays)
+
+
+def result_arrays(seq: Sequence, tr: Track, pset: ParamSet, settings: dict) -> dict:
+    model = seq.model
+    T = len(tr.frames)
+    cams = [seq.camera_at(int(f)) for f in tr.frames]
+    qvel = np.zeros((T, model.nv))
+    for i in range(T):
+        qvel[i] = pset.basis(model, tr.qpos[i]) @ tr.vel[i] * seq.fps
+    logs = tr.logs
+    return {
+        "schema": np.int64(SCHEMA_VERSION),
+        "kind": np.str_("result"),
+        "qpos": tr.qpos,
+        "qvel": qvel,
+        "frames": tr.frames.astype(np.int64),
+        "fps": np.float64(seq.fps),
+        "joint_names": np.array(model.joint_names),
+        "param_names": np.array(pset.names),
+        "param_vel": tr.vel * seq.fps,
+        "residual": np.array([lg.residual for lg in logs]),
+        "iterations": np.array([lg.iterations for lg in logs], np.int64),
+        "cond": np.array([lg.cond for lg in logs]),
+        "status": np.array([lg.status for lg in logs]),
+        "ms": np.array([lg.ms for lg in logs]),
+        "stage_ms": np.array([[lg.stages[s] for s in STAGES] for lg in logs]),
+        "stage_names": np.array(STAGES),
+        "start": np.int64(settings["track"]["start"]),
+        "direction": np.str_(settings["track"]["direction"]),
+        "camera_size": np.array([seq.width, seq.height], np.int64),
+        "camera_focal": np.float64(seq.camera.focal),
+        "camera_pos": np.stack([c.position for c in cams]),
+        "camera_rot": np.stack([c.rotation for c in cams]),
+        "keypoint_names": np.array(model.keypoint_names),
+        "keypoints": keypoint_series(model, tr.qpos),
+        "settings": np.str_(format_settings(settings)),
+        "model_xml": np.str_(model.xml),
+    }
+
+
+def write_result(path: str | Path, arrays: dict) -> None:
+    from .result import NONFINITE_OK
+
+    write_npz(path, arrays, allow_nonfinite=NONFINITE_OK)

@@ -1,0 +1,109 @@
+"""The least-squares step: row weights, the prior toward the prediction, the condition number.
+
+The step ``s`` minimises ``sum_i w_i (a_i s + rho_i)^2 + sum_j c_j (d_j + s_j)^2`` where rho is
+the brightness difference at the current estimate and d the current offset from the prediction:
+the paper's regularised normal equations (29, 30), with ``W^T W = diag(c)``, written for an
+iterated estimate. Row weights combine the equalised constraints (5.1) and robust (Huber) weights.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: MAD to standard deviation for Gaussian noise.
+_MAD = 1.4826
+
+
+def robust_scale(residual: np.ndarray, floor: float = 0.5) -> float:
+    """A robust standard deviation of the residuals (median absolute deviation), at least floor."""
+    if residual.size == 0:
+        return floor
+    return max(_MAD * float(np.median(np.abs(residual - np.median(residual)))), floor)
+
+
+def huber_weights(residual: np.ndarray, scale: float, k: float = 1.345) -> np.ndarray:
+    """Huber IRLS weights: 1 within ``k * scale``, falling as 1/|r| beyond."""
+    if k <= 0:
+        return np.ones_like(residual)
+    a = np.abs(residual) / (k * scale)
+    return np.where(a <= 1.0, 1.0, 1.0 / np.maximum(a, 1e-12))
+
+
+def equalising_weights(groups: np.ndarray) -> np.ndarray:
+    """Row weights that give every group (body) the same total weight, mean weight 1 (5.1)."""
+    _, inverse, counts = np.unique(groups, return_inverse=True, return_counts=True)
+    w = 1.0 / counts[inverse]
+    return w * (len(w) / w.sum())
+
+
+def solve_step(
+    A: np.ndarray,
+    rho: np.ndarray,
+    w: np.ndarray,
+    prior: np.ndarray,
+    offset: np.ndarray,
+    free: np.ndarray | None = None,
+) -> np.ndarray:
+    """The regularised Gauss-Newton step.
+
+    Parameters
+    ----------
+    A : (N, k) ndarray
+        Rows G J.
+    rho : (N,) ndarray
+        Brightness differences E(t+1) at the moved point minus E(t) at the pixel.
+    w : (N,) ndarray
+        Row weights (the square of the paper's H).
+    prior : (k,) ndarray
+        Prior weights c_j = (lambda / sigma_j)^2 times the total row weight.
+    offset : (k,) ndarray
+        Current estimate minus the prediction.
+    free : (k,) ndarray of bool, optional
+        Parameters allowed to change; the others keep a zero step.
+
+    Returns
+    -------
+    (k,) ndarray
+        The step s.
+    """
+    k = A.shape[1]
+    s = np.zeros(k)
+    idx = np.arange(k) if free is None else np.flatnonzero(free)
+    if idx.size == 0:
+        return s
+    Af = A[:, idx]
+    Aw = Af * w[:, None]
+    N = Af.T @ Aw + np.diag(prior[idx])
+    g = -(Aw.T @ rho) - prior[idx] * offset[idx]
+    # A tiny ridge keeps parameters with no support (hidden parts, zero prior) at zero step.
+    N[np.diag_indices_from(N)] += 1e-9 * (np.trace(N) / len(idx) + 1e-12)
+    try:
+        s[idx] = np.linalg.solve(N, g)
+    except np.linalg.LinAlgError:
+        s[idx] = np.linalg.lstsq(N, g, rcond=1e-12)[0]
+    return s
+
+
+def condition_number(A: np.ndarray, w: np.ndarray, scale: np.ndarray) -> tuple[float, np.ndarray]:
+    """Condition number of the weighted rows with parameters scaled by their expected size.
+
+    Parameters
+    ----------
+    A : (N, k) ndarray
+    w : (N,) ndarray
+        Row weights.
+    scale : (k,) ndarray
+        Expected size of each parameter (sigma), so rotations and translations compare.
+
+    Returns
+    -------
+    cond : float
+        Ratio of the largest to the smallest singular value (inf if rank deficient).
+    weakest : (k,) ndarray
+        Unit direction of the smallest singular value: which parameters are redundant.
+    """
+    B = A * np.sqrt(w)[:, None] * scale[None, :]
+    evals, evecs = np.linalg.eigh(B.T @ B)
+    lo, hi = max(evals[0], 0.0), evals[-1]
+    cond = float(np.sqrt(hi / lo)) if lo > 0 and hi > 0 else float("inf")
+    return cond, evecs[:, 0]

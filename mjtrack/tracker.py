@@ -1,0 +1,598 @@
+"""The tracker: per frame, estimate the parameter velocities from image gradients, then move.
+
+Each frame pair (t, t+1) goes through named stages:
+
+1. configuration: the model at the pose of frame t and the prediction r of the velocities;
+2. maps: the region and depth maps at frame t give the sample pixels and their 3-D points;
+3. image: both images smoothed at scales tied to the limbs' width in pixels, coarse to fine;
+4. solve: at each scale, iterate: move the points by the current estimate, sample frame t+1
+   there (the brightness difference e, 5.2), build the rows G J at the moved points, weight
+   them (equalised and robust), solve the regularised normal equations for a step; stop when
+   the sum of squared differences stops decreasing (5.3);
+5. integrate: ``mj_integratePos`` by the estimate, joint ranges respected.
+
+The points keep their place on their bodies while moving, so the Jacobians are re-evaluated at
+the moved pose: the iteration is Gauss-Newton on the brightness difference.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Sequence
+
+import mujoco
+import numpy as np
+
+from .camera import Camera
+from .images import bilinear, smoothed_stack
+from .jacobian import image_rows, point_jacobians
+from .maps import RaycastMaps
+from .model import BodyModel
+from .params import ParamSet
+from .solve import (
+    condition_number,
+    equalising_weights,
+    huber_weights,
+    robust_scale,
+    solve_step,
+)
+
+STATUSES = ("ok", "degraded", "lost")
+STAGES = ("maps", "image", "solve", "integrate")
+
+
+@dataclasses.dataclass(frozen=True)
+class TrackOptions:
+    """Tracking options (keyword-only; the defaults work for walking at 30 fps).
+
+    Attributes
+    ----------
+    samples : int
+        Sample pixels per frame (at most).
+    levels : int
+        Smoothing scales, coarse to fine.
+    coarse_fraction : float
+        The coarsest smoothing sigma as a fraction of the limbs' width in pixels (METHOD.md: keep
+        it below a third).
+    fine_sigma : float
+        The finest smoothing sigma, pixels.
+    iterations : int
+        Most iterations per scale.
+    tolerance : float
+        Stop iterating when the sum of squared differences falls by less than this fraction.
+    lam : float
+        The regulariser lambda (5.2), grey levels: a deviation of sigma from the prediction costs
+        as much as a residual of lambda grey levels on every pixel.
+    sigma_rot, sigma_trans : float
+        Expected deviation from the prediction: rad per frame and m per frame (the W of 5.2).
+    predict : bool
+        Predict the velocities as the previous frame's (5.2); otherwise predict zero.
+    iterate : bool
+        Iterate (5.3); otherwise one step per scale.
+    equalize : bool
+        Equalise the constraints of the parts (5.1).
+    huber : float
+        Huber threshold in robust standard deviations; 0 for plain least squares.
+    proximal_first : str
+        "auto" (first frame, and after a jump in the residual), "always" or "never".
+    jump : float
+        A residual this many times its running level counts as a jump.
+    maps : str
+        "raycast" (mj_multiRay) or "render" (one OpenGL pass).
+    cond_warn : float
+        Warn when the condition number passes this.
+    seed_step, seed_range : float, int
+        The grid tried for each distal link's velocity when the start is poor: ``seed_range``
+        steps of ``seed_step`` rad per frame either side of the estimate.
+    seed : int
+        Seeds the choice of sample pixels (tracking is deterministic).
+    """
+
+    samples: int = 2000
+    levels: int = 3
+    coarse_fraction: float = 0.3
+    fine_sigma: float = 1.0
+    iterations: int = 8
+    tolerance: float = 1e-3
+    lam: float = 0.5
+    sigma_rot: float = 0.05
+    sigma_trans: float = 0.02
+    predict: bool = True
+    iterate: bool = True
+    equalize: bool = True
+    huber: float = 1.345
+    proximal_first: str = "auto"
+    jump: float = 2.5
+    maps: str = "raycast"
+    cond_warn: float = 1e4
+    seed_step: float = 0.06
+    seed_range: int = 5
+    seed: int = 0
+
+
+@dataclasses.dataclass(frozen=True)
+class FrameLog:
+    """What the tracker did for one frame.
+
+    Attributes
+    ----------
+    frame : int
+        The frame whose pose was estimated.
+    residual : float
+        RMS brightness difference after convergence at the finest scale, grey levels.
+    iterations : int
+        Iterations over all scales.
+    cond : float
+        Condition number of the final system.
+    status : str
+        "ok", "degraded" or "lost".
+    ms : float
+        Wall time, milliseconds.
+    samples : int
+        Sample pixels used.
+    clipped : bool
+        The step hit a joint range.
+    proximal : bool
+        The proximal-first solve was used.
+    stages : dict of str to float
+        Milliseconds per stage.
+    """
+
+    frame: int
+    residual: float
+    iterations: int
+    cond: float
+    status: str
+    ms: float
+    samples: int
+    clipped: bool
+    proximal: bool
+    stages: dict
+
+
+@dataclasses.dataclass
+class _Samples:
+    uv: np.ndarray  # (N, 2) pixel positions in frame t
+    bodies: np.ndarray  # (N,) body ids
+    local: np.ndarray  # (N, 3) positions in their body frames
+    groups: np.ndarray  # (N,) equalisation groups
+    depth: np.ndarray  # (N,) camera depth in frame t, m
+
+
+@dataclasses.dataclass
+class _Problem:
+    """One frame pair's fixed inputs to the solve."""
+
+    q_t: np.ndarray
+    basis: np.ndarray
+    r: np.ndarray  # prediction
+    samples: _Samples
+    templates: list  # brightness of the samples in frame t, per scale
+    stacks1: list  # frame t+1 smoothed, with gradients, per scale
+    cam1: Camera
+    prior_c: np.ndarray  # (lambda / sigma)^2
+    eq_w: np.ndarray  # equalising weights
+
+
+@dataclasses.dataclass
+class _Eval:
+    """The residuals at one estimate."""
+
+    vel: np.ndarray
+    objective: float
+    loss: float  # robust mean squared brightness difference, grey levels^2
+    rho: np.ndarray
+    grad: np.ndarray
+    valid: np.ndarray
+    points: np.ndarray
+    mjdata: mujoco.MjData
+    scale: float
+    wsum: float
+    rows: np.ndarray | None = None
+    weights: np.ndarray | None = None
+
+
+class Tracker:
+    """Estimates parameter velocities frame to frame.
+
+    Parameters
+    ----------
+    model : BodyModel
+    params : ParamSet
+    options : TrackOptions
+    warn : callable, optional
+        Receives warning messages (one line each); by default they are dropped.
+    """
+
+    def __init__(self, model: BodyModel, params: ParamSet, *, options: TrackOptions | None = None,
+                 warn: Callable[[str], None] | None = None):  # fmt: skip
+        self.model = model
+        self.params = params
+        self.options = options or TrackOptions()
+        self.warn = warn or (lambda msg: None)
+        o = self.options
+        if o.maps == "raycast":
+            self._maps = RaycastMaps(model)
+        elif o.maps == "render":
+            self._maps = None  # made on first use, at the image size
+        else:
+            raise ValueError(f"maps must be 'raycast' or 'render', not {o.maps!r}")
+        self._data_t = mujoco.MjData(model.model)
+        self._data_w = mujoco.MjData(model.model)
+        self.sigma = np.where(params.angular, o.sigma_rot, o.sigma_trans)
+        self._radius = self._limb_radius()
+        self._stack_cache: dict = {}
+        self._residual_level: list[float] = []
+        self._warned_cond = False
+
+    def _limb_radius(self) -> float:
+        """Median capsule radius of the tracked bodies' geoms, m (for the smoothing scale)."""
+        m = self.model.model
+        mask = np.isin(m.geom_bodyid, self.params.bodies) & self.model.body_geom_mask
+        radii = [m.geom_size[g, 0] for g in np.flatnonzero(mask)
+                 if m.geom_type[g] in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER)]  # fmt: skip
+        return float(np.median(radii)) if radii else 0.05
+
+    # ------------------------------------------------------------------ stage 2: maps
+    def _sample(self, data: mujoco.MjData, camera: Camera, frame: int) -> _Samples:
+        if self._maps is None:
+            from .maps import RenderMaps
+
+            self._maps = RenderMaps(self.model, camera.width, camera.height)
+        maps = self._maps(data, camera)
+        body = maps.body
+        inside = np.isin(body, self.params.bodies)
+        # Interior pixels only: a pixel whose 4-neighbours show the same body.
+        interior = inside.copy()
+        interior[1:, :] &= body[1:, :] == body[:-1, :]
+        interior[:-1, :] &= body[:-1, :] == body[1:, :]
+        interior[:, 1:] &= body[:, 1:] == body[:, :-1]
+        interior[:, :-1] &= body[:, :-1] == body[:, 1:]
+        interior[[0, -1], :] = False
+        interior[:, [0, -1]] = False
+        v, u = np.nonzero(interior)
+        n = self.options.samples
+        if len(u) > n:
+            rng = np.random.default_rng([self.options.seed, frame])
+            keep = np.sort(rng.choice(len(u), n, replace=False))
+            u, v = u[keep], v[keep]
+        uv = np.stack([u, v], axis=1).astype(float)
+        bodies = body[v, u].astype(int)
+        points = camera.back_project(uv, maps.depth[v, u].astype(float))
+        xmat = data.xmat[bodies].reshape(-1, 3, 3)
+        local = np.einsum("nji,nj->ni", xmat, points - data.xpos[bodies])
+        return _Samples(uv, bodies, local, bodies, maps.depth[v, u].astype(float))
+
+    # ------------------------------------------------------------------ stage 3: image
+    def _sigmas(self, camera: Camera, depth: float) -> list[float]:
+        o = self.options
+        width_px = camera.focal * 2 * self._radius / max(depth, 1e-3)
+        coarse = max(o.coarse_fraction * width_px, o.fine_sigma)
+        if o.levels <= 1:
+            return [o.fine_sigma]
+        ratio = (o.fine_sigma / coarse) ** (1 / (o.levels - 1))
+        sig = [coarse * ratio**i for i in range(o.levels)]
+        # Quantise so consecutive frames share smoothed images.
+        return [round(s * 4) / 4 for s in sig]
+
+    def _stack(self, key, gray: np.ndarray, sigma: float) -> np.ndarray:
+        ck = (key, sigma)
+        if ck not in self._stack_cache:
+            self._stack_cache[ck] = smoothed_stack(gray, sigma)
+        return self._stack_cache[ck]
+
+    def _retire_frames(self, keep: set) -> None:
+        for ck in [k for k in self._stack_cache if k[0] not in keep]:
+            del self._stack_cache[ck]
+
+    # ------------------------------------------------------------------ stage 4: solve
+    def _warp(self, q_t: np.ndarray, basis: np.ndarray, vel: np.ndarray, samples: _Samples):
+        """Pose q_t moved by parameter velocity ``vel``; world points of the samples there."""
+        q = q_t.copy()
+        mujoco.mj_integratePos(self.model.model, q, basis @ vel, 1.0)
+        d = self.model.kinematics(q, self._data_w)
+        b = samples.bodies
+        xmat = d.xmat[b].reshape(-1, 3, 3)
+        points = d.xpos[b] + np.einsum("nij,nj->ni", xmat, samples.local)
+        return d, points
+
+    def _evaluate(self, p: _Problem, level: int, vel: np.ndarray, scale: float | None = None):
+        """Residuals at ``vel`` on scale ``level``: an _Eval with the robust objective."""
+        d, points = self._warp(p.q_t, p.basis, vel, p.samples)
+        uv1 = p.cam1.project(points)
+        val, valid = bilinear(p.stacks1[level], uv1)
+        rho = val[:, 0] - p.templates[level]
+        if scale is None:
+            scale = robust_scale(rho[valid])
+        c = self.options.huber * scale
+        a = np.abs(rho)
+        loss = np.where(a <= c, rho**2, 2 * c * a - c * c) if c > 0 else rho**2
+        wsum = max(float(np.sum(p.eq_w * valid)), 1e-12)
+        mean_loss = float(np.sum(p.eq_w * valid * loss) / wsum)
+        prior = float(np.sum(p.prior_c * (vel - p.r) ** 2))
+        return _Eval(vel, mean_loss + prior, mean_loss, rho, val[:, 1:], valid, points, d, scale, wsum)
+
+    def _solve_scale(self, p: _Problem, level: int, vel: np.ndarray, free) -> tuple[_Eval, int]:
+        """Iterate at one scale from ``vel`` while the robust objective keeps falling (5.3)."""
+        o = self.options
+        m = self.model.model
+        cur = self._evaluate(p, level, vel)
+        iters = 0
+        for _ in range(o.iterations if o.iterate else 1):
+            w = p.eq_w * huber_weights(cur.rho, cur.scale, o.huber) * cur.valid
+            jac = point_jacobians(m, cur.mjdata, p.samples.bodies, cur.points, p.basis)
+            A = image_rows(p.cam1, cur.points, jac, cur.grad)
+            cur.rows, cur.weights = A, w
+            step = solve_step(A, cur.rho, w, p.prior_c * cur.wsum, cur.vel - p.r, free)
+            iters += 1
+            new = self._evaluate(p, level, cur.vel + step, cur.scale)
+            if new.objective >= cur.objective:
+                break  # the step made it worse: keep the current estimate
+            done = new.objective > cur.objective * (1 - o.tolerance)
+            cur = new
+            if done or np.max(np.abs(step) / self.sigma) < 1e-4:
+                break
+        return cur, iters
+
+    def _seed(self, p: _Problem, vel: np.ndarray, params: np.ndarray) -> np.ndarray:
+        """Grid search, one parameter at a time at the coarsest scale, for a poor start.
+
+        The distal links move farther between frames than the texture's capture range when
+        nothing predicts them (METHOD.md); trying their velocity on a grid finds the basin.
+        """
+        o = self.options
+        base = self._evaluate(p, 0, vel)
+        scale = base.scale
+        for i in params:
+            step = o.seed_step if self.params.angular[i] else o.seed_step * o.sigma_trans / o.sigma_rot
+            best_v, best_obj = vel, base.objective
+            for kk in range(-o.seed_range, o.seed_range + 1):
+                if kk == 0:
+                    continue
+                cand = vel.copy()
+                cand[i] += kk * step
+                e = self._evaluate(p, 0, cand, scale)
+                if e.objective < best_obj:
+                    best_v, best_obj = cand, e.objective
+            vel = best_v
+            base = self._evaluate(p, 0, vel, scale)
+        return vel
+
+    def _solve(self, p: _Problem, proximal: bool) -> tuple[_Eval, int]:
+        distal = self.params.distal
+        passes = [~distal, None] if proximal and distal.any() else [None]
+        vel = p.r.copy()
+        total = 0
+        cur = None
+        for n, free in enumerate(passes):
+            if proximal and n == 1:
+                vel = self._seed(p, vel, np.flatnonzero(distal))
+            for level in range(len(p.templates)):
+                cur, it = self._solve_scale(p, level, vel, free)
+                vel = cur.vel
+                total += it
+        return cur, total
+
+    # ------------------------------------------------------------------ one frame
+    def step(
+        self,
+        frame: int,
+        q_t: np.ndarray,
+        images: tuple[np.ndarray, np.ndarray],
+        cameras: tuple[Camera, Camera],
+        prediction: np.ndarray | None,
+        *,
+        keys: tuple = (None, None),
+        next_frame: int | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, FrameLog]:
+        """Estimate the motion from ``images[0]`` (pose ``q_t``) to ``images[1]``.
+
+        Parameters
+        ----------
+        frame : int
+            Index of the first image (seeds the sample choice).
+        q_t : (nq,) ndarray
+            Pose in the first image.
+        images : pair of (H, W) float32 ndarrays
+            Grey images of frames t and t+1.
+        cameras : pair of Camera
+            The cameras of frames t and t+1.
+        prediction : (k,) ndarray or None
+            Predicted parameter velocity (per frame); None for no prediction (first frame).
+        keys : pair
+            Cache keys of the images (frame indices), so smoothed images are reused.
+        next_frame : int, optional
+            The index of the second image (for the log); ``frame + 1`` by default.
+
+        Returns
+        -------
+        q_next : (nq,) ndarray
+            Pose in the second image.
+        vel : (k,) ndarray
+            Parameter velocity, per frame (rad or m).
+        log : FrameLog
+        """
+        o = self.options
+        t0 = time.perf_counter()
+        stages = dict.fromkeys(STAGES, 0.0)
+        # 1. configuration
+        d = self.model.kinematics(q_t, self._data_t)
+        basis = self.params.basis(self.model, q_t)
+        k = len(self.params)
+        r = np.zeros(k) if prediction is None or not o.predict else np.asarray(prediction, float)
+        cam0, cam1 = cameras
+        # 2. maps
+        samples = self._sample(d, cam0, frame)
+        t1 = time.perf_counter()
+        stages["maps"] = t1 - t0
+        n = len(samples.uv)
+        if n < max(3 * k, 20):
+            q_next = q_t.copy()
+            mujoco.mj_integratePos(self.model.model, q_next, basis @ r, 1.0)
+            self.model.clip_to_range(q_next)
+            log = FrameLog(frame if next_frame is None else next_frame, float("nan"), 0,
+                           float("inf"), "lost", (time.perf_counter() - t0) * 1e3, n, False,
+                           False, {s: v * 1e3 for s, v in stages.items()})  # fmt: skip
+            return q_next, r, log
+        # 3. image
+        sigmas = self._sigmas(cam0, float(np.median(samples.depth)))
+        k0, k1 = keys
+        self._retire_frames({k0, k1})
+        stacks0 = [self._stack(k0, images[0], s) for s in sigmas]
+        stacks1 = [self._stack(k1, images[1], s) for s in sigmas]
+        iu = samples.uv[:, 0].astype(int)
+        iv = samples.uv[:, 1].astype(int)
+        templates = [s0[iv, iu, 0] for s0 in stacks0]
+        t2 = time.perf_counter()
+        stages["image"] = t2 - t1
+        # 4. solve
+        eq_w = equalising_weights(samples.groups) if o.equalize else np.ones(n)
+        prob = _Problem(q_t, basis, r, samples, templates, stacks1, cam1,
+                        (o.lam / self.sigma) ** 2, eq_w)  # fmt: skip
+        proximal = o.proximal_first == "always" or (o.proximal_first == "auto" and prediction is None)
+        cur, iters = self._solve(prob, proximal)
+        residual = math.sqrt(cur.loss)
+        level = float(np.median(self._residual_level[-30:])) if self._residual_level else None
+        if o.proximal_first == "auto" and not proximal and level is not None and residual > o.jump * level:
+            alt, it2 = self._solve(prob, True)
+            iters += it2
+            if alt.objective < cur.objective:
+                cur, residual, proximal = alt, math.sqrt(alt.loss), True
+        vel = cur.vel
+        cond = float("inf")
+        if cur.rows is not None:
+            cond, weakest = condition_number(cur.rows, cur.weights, self.sigma)
+            if cond > o.cond_warn and not self._warned_cond:
+                top = np.argsort(-np.abs(weakest))[:3]
+                names = ", ".join(self.params.names[i] for i in top)
+                self.warn(f"frame {frame}: condition number {cond:.3g} > {o.cond_warn:g}: "
+                          f"parameters {names} are nearly redundant here")  # fmt: skip
+                self._warned_cond = True
+        t3 = time.perf_counter()
+        stages["solve"] = t3 - t2
+        # 5. integrate
+        q_next = q_t.copy()
+        mujoco.mj_integratePos(self.model.model, q_next, basis @ vel, 1.0)
+        clipped = self.model.clip_to_range(q_next)
+        if clipped:  # the velocity that was really applied
+            dq = np.empty(self.model.nv)
+            mujoco.mj_differentiatePos(self.model.model, dq, 1.0, q_t, q_next)
+            vel = np.linalg.lstsq(basis, dq, rcond=None)[0]
+        if math.isfinite(residual):
+            self._residual_level.append(residual)
+        status = "ok"
+        if not math.isfinite(residual) or not np.all(np.isfinite(q_next)):
+            status = "lost"
+        elif level is not None and residual > o.jump * level:
+            status = "degraded"
+        t4 = time.perf_counter()
+        stages["integrate"] = t4 - t3
+        log = FrameLog(
+            frame=frame + 1 if next_frame is None else next_frame,
+            residual=residual,
+            iterations=iters,
+            cond=cond,
+            status=status,
+            ms=(t4 - t0) * 1e3,
+            samples=n,
+            clipped=clipped,
+            proximal=proximal,
+            stages={s: v * 1e3 for s, v in stages.items()},
+        )
+        return q_next, vel, log
+
+
+@dataclasses.dataclass(frozen=True)
+class Track:
+    """A tracked series in frame order.
+
+    Attributes
+    ----------
+    frames : (T,) ndarray of int
+    qpos : (T, nq) ndarray
+        Pose per frame, rad and m.
+    vel : (T, k) ndarray
+        Parameter velocity from each frame to the next, per frame (zero for the last).
+    logs : tuple of FrameLog
+        One per frame (the start frame's is a placeholder with status "ok").
+    """
+
+    frames: np.ndarray
+    qpos: np.ndarray
+    vel: np.ndarray
+    logs: tuple
+
+
+def track(
+    tracker: Tracker,
+    frames: Sequence[int],
+    load: Callable[[int], np.ndarray],
+    camera_at: Callable[[int], Camera],
+    q0: np.ndarray,
+    *,
+    start: int,
+    direction: str = "forward",
+    on_frame: Callable[[FrameLog], None] | None = None,
+) -> Track:
+    """Track from the start frame forward, backward or both (6.3), joined into one series.
+
+    Parameters
+    ----------
+    tracker : Tracker
+    frames : sequence of int
+        The frame indices available, ascending.
+    load : callable
+        Frame index to grey image (H, W) float32.
+    camera_at : callable
+        Frame index to Camera.
+    q0 : (nq,) ndarray
+        Pose in the start frame.
+    start : int
+        The start frame index.
+    direction : {"forward", "backward", "both"}
+    on_frame : callable, optional
+        Called with each frame's log as it is done.
+    """
+    frames = list(frames)
+    if start not in frames:
+        raise ValueError(f"start frame {start} is not among the frames")
+    i0 = frames.index(start)
+    k = len(tracker.params)
+    placeholder = FrameLog(start, 0.0, 0, float("nan"), "ok", 0.0, 0, False, False,
+                           dict.fromkeys(STAGES, 0.0))  # fmt: skip
+    poses = {start: q0.copy()}
+    vels: dict[int, np.ndarray] = {}
+    logs = {start: placeholder}
+    runs = []
+    if direction in ("backward", "both"):
+        runs.append(frames[i0::-1])
+    if direction in ("forward", "both"):
+        runs.append(frames[i0:])
+    if direction not in ("forward", "backward", "both"):
+        raise ValueError(f"direction must be forward, backward or both, not {direction!r}")
+    for run in runs:
+        q = q0.copy()
+        pred = None
+        tracker._residual_level = []
+        img0 = load(run[0])
+        for a, b in zip(run, run[1:], strict=False):
+            img1 = load(b)
+            q, vel, log = tracker.step(a, q, (img0, img1), (camera_at(a), camera_at(b)), pred,
+                                       keys=(a, b), next_frame=b)  # fmt: skip
+            poses[b] = q
+            # The series keeps velocities in forward time: a backward step's sign is changed.
+            if b > a:
+                vels[a] = vel
+            else:
+                vels[b] = -vel
+            logs[b] = log
+            pred = vel
+            img0 = img1
+            if on_frame is not None:
+                on_frame(log)
+    order = sorted(poses)
+    qpos = np.stack([poses[f] for f in order])
+    vel = np.stack([vels.get(f, np.zeros(k)) for f in order])
+    return Track(np.array(order), qpos, vel, tuple(logs[f] for f in order))
