@@ -229,7 +229,8 @@ def body_xml(size: BodySize | None = None, *, name: str = "human") -> str:
     world = _sub(root, "worldbody")
     # root_z's reference value is the standing pelvis height, so its value is the pelvis height.
     pelvis = _sub(world, "body", name="pelvis", pos=_fmt(0, 0, s.hip_height), childclass="human")
-    for joint, axis in zip(ROOT_JOINTS, ("1 0 0", "0 1 0", "0 0 1") * 2, strict=True):
+    axes = ("1 0 0", "0 1 0", "0 0 1", "0 0 1", "0 1 0", "1 0 0")
+    for joint, axis in zip(ROOT_JOINTS, axes, strict=True):
         attrs = {"name": joint, "axis": axis}
         if joint == "root_z":
             attrs["ref"] = _fmt(s.hip_height)

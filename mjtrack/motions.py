@@ -18,6 +18,11 @@ from .model import BodyModel
 
 MOTIONS = ("walk", "stairs", "chair", "corner")
 
+#: Default camera azimuth per motion, degrees from the person's right side toward their front:
+#: enough to see both sides; the corner's camera sees the right side before and after the
+#: 90 degree left turn, at 45 degrees from the front and then from the back.
+CAMERA_AZIMUTH = {"walk": 25.0, "stairs": 25.0, "chair": 25.0, "corner": 45.0}
+
 #: Staircase: riser and tread, m; and the number of steps.
 STAIR_RISE, STAIR_TREAD, STAIR_STEPS = 0.15, 0.30, 20
 
@@ -171,7 +176,8 @@ def generate(model: BodyModel, name: str, *, frames: int, fps: float) -> Motion:
     elif name == "corner":
         joints = _gait_joints(t, 1.1, arm_swing=1.4)
         turn_start = 0.4 * t[-1] if frames > 1 else 0.0
-        yaw = -0.5 * np.pi * _smoothstep((t - turn_start) / 1.2)
+        # A 90 degree turn to the left, away from a camera on the right (the paper's Fig. 11).
+        yaw = 0.5 * np.pi * _smoothstep((t - turn_start) / 1.2)
         joints["waist_flex"] = np.full(frames, 0.05)
     elif name == "stairs":
         joints = _gait_joints(t + 0.2, 1.3, stairs=True)

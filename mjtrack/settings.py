@@ -115,6 +115,8 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "jump": _number(1, 1e6),
         "maps": _choice("raycast", "render"),
         "cond_warn": _number(1, math.inf),
+        "pose_prior": _number(0, 1e6),
+        "pose_sigma": _number(0, 10, lo_open=True),
         "seed_step": _number(0, 1, lo_open=True),
         "seed_range": _integer(0, 50),
         "seed": _integer(0),

@@ -40,11 +40,14 @@ def solve_step(
     A: np.ndarray,
     rho: np.ndarray,
     w: np.ndarray,
-    prior: np.ndarray,
-    offset: np.ndarray,
+    H: np.ndarray,
+    g: np.ndarray,
     free: np.ndarray | None = None,
 ) -> np.ndarray:
     """The regularised Gauss-Newton step.
+
+    Minimises ``sum_i w_i (a_i s + rho_i)^2 + E(s)`` where the prior energy ``E`` has Hessian
+    ``2 H`` and gradient ``2 g`` at s = 0.
 
     Parameters
     ----------
@@ -54,10 +57,10 @@ def solve_step(
         Brightness differences E(t+1) at the moved point minus E(t) at the pixel.
     w : (N,) ndarray
         Row weights (the square of the paper's H).
-    prior : (k,) ndarray
-        Prior weights c_j = (lambda / sigma_j)^2 times the total row weight.
-    offset : (k,) ndarray
-        Current estimate minus the prediction.
+    H : (k, k) ndarray
+        Prior Hessian (half): for the prior toward the prediction ``diag(lambda / sigma)^2``.
+    g : (k,) ndarray
+        Prior half-gradient at the current estimate.
     free : (k,) ndarray of bool, optional
         Parameters allowed to change; the others keep a zero step.
 
@@ -73,14 +76,14 @@ def solve_step(
         return s
     Af = A[:, idx]
     Aw = Af * w[:, None]
-    N = Af.T @ Aw + np.diag(prior[idx])
-    g = -(Aw.T @ rho) - prior[idx] * offset[idx]
+    N = Af.T @ Aw + H[np.ix_(idx, idx)]
+    rhs = -(Aw.T @ rho) - g[idx]
     # A tiny ridge keeps parameters with no support (hidden parts, zero prior) at zero step.
     N[np.diag_indices_from(N)] += 1e-9 * (np.trace(N) / len(idx) + 1e-12)
     try:
-        s[idx] = np.linalg.solve(N, g)
+        s[idx] = np.linalg.solve(N, rhs)
     except np.linalg.LinAlgError:
-        s[idx] = np.linalg.lstsq(N, g, rcond=1e-12)[0]
+        s[idx] = np.linalg.lstsq(N, rhs, rcond=1e-12)[0]
     return s
 
 

@@ -20,7 +20,7 @@ from .camera import Camera
 from .errors import MjtrackError
 from .io import write_image, write_npz, write_text
 from .model import BodyModel
-from .motions import STAIR_RISE, STAIR_STEPS, STAIR_TREAD, Motion, generate
+from .motions import CAMERA_AZIMUTH, STAIR_RISE, STAIR_STEPS, STAIR_TREAD, Motion, generate
 from .result import truth_arrays
 from .settings import SETTINGS_FILE, format_settings
 
@@ -68,8 +68,8 @@ def _props_xml(motion: Motion) -> tuple[str, str]:
     asset = [
         '    <texture name="wall" type="2d" builtin="flat" width="512" height="512" rgb1="1 1 1"/>',
         '    <material name="wall" texture="wall" texrepeat="3 3" texuniform="true"/>',
-        '    <texture name="prop" type="cube" builtin="flat" width="128" height="128" rgb1="1 1 1"/>',
-        '    <material name="prop" texture="prop"/>',
+        '    <texture name="prop" type="2d" builtin="flat" width="256" height="256" rgb1="1 1 1"/>',
+        '    <material name="prop" texture="prop" texrepeat="2 2" texuniform="true"/>',
     ]
     if "stairs" in motion.props:
         edge, top = motion.props["stairs"]
@@ -149,7 +149,7 @@ def synthesise(
     size: BodySize | None = None,
     fovy: float = 45.0,
     distance: float = 3.0,
-    azimuth: float = 25.0,
+    azimuth: float | None = None,
     elevation: float = 8.0,
     profile: str | None = None,
     progress=None,
@@ -174,6 +174,8 @@ def synthesise(
         The person's body (the average 1.70 m adult by default).
     fovy, distance, azimuth, elevation : float
         Camera: vertical field of view (degrees), distance (m), azimuth and elevation (degrees).
+        The azimuth is turned from the person's right side toward their front; by default the
+        motion's (:data:`mjtrack.motions.CAMERA_AZIMUTH`).
     profile : str, optional
         The parameter profile the settings name (the motion's paper profile by default).
     progress : callable, optional
@@ -191,6 +193,8 @@ def synthesise(
     size = size or BodySize.from_height()
     model = BodyModel.from_size(size)
     mot = generate(model, motion, frames=frames, fps=fps)
+    if azimuth is None:
+        azimuth = CAMERA_AZIMUTH[motion]
     cams = camera_path(mot, model, width=width, height=height, fovy=fovy, distance=distance,
                        azimuth=azimuth, elevation=elevation)  # fmt: skip
     scene = scene_model(size, mot, seed)

@@ -40,6 +40,8 @@ from .solve import (
 )
 
 STATUSES = ("ok", "degraded", "lost")
+#: Joints (by name ending) with a prior toward the neutral pose (see Tracker._pose_prior).
+WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll")
 STAGES = ("maps", "image", "solve", "integrate")
 
 
@@ -83,6 +85,9 @@ class TrackOptions:
         "raycast" (mj_multiRay) or "render" (one OpenGL pass).
     cond_warn : float
         Warn when the condition number passes this.
+    pose_prior, pose_sigma : float
+        A prior toward the neutral pose on the rotations a side view sees least (abduction,
+        twist, lateral bend, root pitch and roll): lambda in grey levels and sigma in rad.
     seed_step, seed_range : float, int
         The grid tried for each distal link's velocity when the start is poor: ``seed_range``
         steps of ``seed_step`` rad per frame either side of the estimate.
@@ -107,6 +112,8 @@ class TrackOptions:
     jump: float = 2.5
     maps: str = "raycast"
     cond_warn: float = 1e4
+    pose_prior: float = 2.0
+    pose_sigma: float = 0.3
     seed_step: float = 0.06
     seed_range: int = 5
     seed: int = 0
@@ -172,8 +179,19 @@ class _Problem:
     templates: list  # brightness of the samples in frame t, per scale
     stacks1: list  # frame t+1 smoothed, with gradients, per scale
     cam1: Camera
-    prior_c: np.ndarray  # (lambda / sigma)^2
+    prior_c: np.ndarray  # (lambda / sigma)^2, per parameter
     eq_w: np.ndarray  # equalising weights
+    pose_c: np.ndarray  # (pose_prior / pose_sigma)^2, per dof (zero where there is none)
+    pose_dev: np.ndarray  # pose of frame t minus the neutral pose, per dof
+
+    def prior(self, vel: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        """Prior energy at ``vel``, its Hessian (k, k) and half-gradient (k,)."""
+        d = vel - self.r
+        e = self.pose_dev + self.basis @ vel
+        energy = float(np.sum(self.prior_c * d * d) + np.sum(self.pose_c * e * e))
+        H = np.diag(self.prior_c) + self.basis.T @ (self.pose_c[:, None] * self.basis)
+        g = self.prior_c * d + self.basis.T @ (self.pose_c * e)
+        return energy, H, g
 
 
 @dataclasses.dataclass
@@ -223,9 +241,29 @@ class Tracker:
         self._data_w = mujoco.MjData(model.model)
         self.sigma = np.where(params.angular, o.sigma_rot, o.sigma_trans)
         self._radius = self._limb_radius()
+        self._pose_dofs, self._pose_qadr, self._pose_c = self._pose_prior()
         self._stack_cache: dict = {}
         self._residual_level: list[float] = []
         self._warned_cond = False
+
+    def _pose_prior(self):
+        """Dofs with a prior toward the neutral pose (zero): the weakly seen rotations.
+
+        Abduction, twist, lateral bend and the root's pitch and roll move mostly in depth in a
+        side view; a weak prior toward zero keeps them from wandering where the image says
+        little, and the image overrides it where it does see them.
+        """
+        m = self.model.model
+        dofs, qadr, c = [], [], np.zeros(m.nv)
+        o = self.options
+        if o.pose_prior <= 0:
+            return np.array(dofs, int), np.array(qadr, int), c
+        for j, name in enumerate(self.model.joint_names):
+            if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE and name.endswith(WEAK_JOINTS):
+                dofs.append(int(m.jnt_dofadr[j]))
+                qadr.append(int(m.jnt_qposadr[j]))
+                c[m.jnt_dofadr[j]] = (o.pose_prior / o.pose_sigma) ** 2
+        return np.array(dofs, int), np.array(qadr, int), c
 
     def _limb_radius(self) -> float:
         """Median capsule radius of the tracked bodies' geoms, m (for the smoothing scale)."""
@@ -311,7 +349,7 @@ class Tracker:
         loss = np.where(a <= c, rho**2, 2 * c * a - c * c) if c > 0 else rho**2
         wsum = max(float(np.sum(p.eq_w * valid)), 1e-12)
         mean_loss = float(np.sum(p.eq_w * valid * loss) / wsum)
-        prior = float(np.sum(p.prior_c * (vel - p.r) ** 2))
+        prior = p.prior(vel)[0]
         return _Eval(vel, mean_loss + prior, mean_loss, rho, val[:, 1:], valid, points, d, scale, wsum)
 
     def _solve_scale(self, p: _Problem, level: int, vel: np.ndarray, free) -> tuple[_Eval, int]:
@@ -325,7 +363,8 @@ class Tracker:
             jac = point_jacobians(m, cur.mjdata, p.samples.bodies, cur.points, p.basis)
             A = image_rows(p.cam1, cur.points, jac, cur.grad)
             cur.rows, cur.weights = A, w
-            step = solve_step(A, cur.rho, w, p.prior_c * cur.wsum, cur.vel - p.r, free)
+            _, H, g = p.prior(cur.vel)
+            step = solve_step(A, cur.rho, w, H * cur.wsum, g * cur.wsum, free)
             iters += 1
             new = self._evaluate(p, level, cur.vel + step, cur.scale)
             if new.objective >= cur.objective:
@@ -449,8 +488,10 @@ class Tracker:
         stages["image"] = t2 - t1
         # 4. solve
         eq_w = equalising_weights(samples.groups) if o.equalize else np.ones(n)
+        pose_dev = np.zeros(self.model.nv)
+        pose_dev[self._pose_dofs] = q_t[self._pose_qadr]
         prob = _Problem(q_t, basis, r, samples, templates, stacks1, cam1,
-                        (o.lam / self.sigma) ** 2, eq_w)  # fmt: skip
+                        (o.lam / self.sigma) ** 2, eq_w, self._pose_c, pose_dev)  # fmt: skip
         proximal = o.proximal_first == "always" or (o.proximal_first == "auto" and prediction is None)
         cur, iters = self._solve(prob, proximal)
         residual = math.sqrt(cur.loss)

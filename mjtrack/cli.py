@@ -1,0 +1,244 @@
+"""The ``mjtrack`` command line: demo, synth, run, eval, overlay.
+
+The project's own errors are printed as ``error: <message>`` (one line) with exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .errors import MjtrackError
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 320x240, got {text!r}") from None
+    if not (8 <= w <= 4096 and 8 <= h <= 4096):
+        raise argparse.ArgumentTypeError(f"size {text} is not between 8x8 and 4096x4096")
+    return w, h
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {v}")
+    return v
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line and status 2, like the project's errors
+        self.exit(2, f"error: {self.prog}: {message}\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="mjtrack", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"mjtrack {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def quiet(sp):
+        sp.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+
+    d = sub.add_parser("demo", help="synthesise a walking sequence, track it, report and render")
+    d.add_argument("--out", type=Path, default=Path("mjtrack-demo"), help="output folder")
+    d.add_argument("--frames", type=_positive_int, default=90)
+    d.add_argument("--size", type=_size, default=(320, 240))
+    d.add_argument("--motion", default="walk")
+    d.add_argument("--params", default=None, help="profile or joints (default: the motion's)")
+    quiet(d)
+
+    s = sub.add_parser("synth", help="write a synthetic sequence folder with ground truth")
+    s.add_argument("out", type=Path)
+    s.add_argument("--motion", default="walk", help="walk, stairs, chair or corner")
+    s.add_argument("--size", type=_size, default=(320, 240))
+    s.add_argument("--fps", type=float, default=30.0)
+    s.add_argument("--frames", type=_positive_int, default=90)
+    s.add_argument("--noise", type=float, default=0.0, help="pixel noise sigma, grey levels")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--azimuth", type=float, default=None,
+                   help="camera azimuth from the right side toward the front, degrees")  # fmt: skip
+    s.add_argument("--distance", type=float, default=3.0, help="camera distance, m")
+    s.add_argument("--params", default=None, help="profile the settings name")
+    quiet(s)
+
+    r = sub.add_parser("run", help="track a sequence folder")
+    r.add_argument("seq", type=Path)
+    r.add_argument("-o", "--output", type=Path, default=None, help="result file (seq/result.npz)")
+    r.add_argument("--params", default=None, help="profile or comma-separated joints")
+    r.add_argument("--start", type=int, default=None, help="start frame")
+    r.add_argument("--direction", choices=("forward", "backward", "both"), default=None)
+    quiet(r)
+
+    e = sub.add_parser("eval", help="accuracy of a result against ground truth")
+    e.add_argument("result", type=Path)
+    e.add_argument("truth", type=Path)
+
+    o = sub.add_parser("overlay", help="draw the model's outline over a frame")
+    o.add_argument("seq", type=Path)
+    o.add_argument("--frame", type=int, default=None, help="frame (default: the start frame)")
+    o.add_argument("-o", "--output", type=Path, default=None, help="PNG (seq/overlay_NNNNNN.png)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    args = _parser().parse_args(argv)
+    try:
+        return _COMMANDS[args.command](args)
+    except MjtrackError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+
+
+def _stream(args):
+    return None if getattr(args, "quiet", False) else sys.stderr
+
+
+def _synth(args) -> int:
+    from .motions import MOTIONS
+    from .progress import Progress
+    from .synth import synthesise
+
+    if args.motion not in MOTIONS:
+        from .errors import unknown_name
+
+        raise unknown_name("motion", args.motion, MOTIONS, where="--motion")
+    bar = Progress("synth", args.frames, _stream(args))
+    kw = {} if args.azimuth is None else {"azimuth": args.azimuth}
+    synthesise(args.out, motion=args.motion, width=args.size[0], height=args.size[1], fps=args.fps,
+               frames=args.frames, noise=args.noise, seed=args.seed, distance=args.distance,
+               profile=args.params, progress=bar.update, **kw)  # fmt: skip
+    bar.close()
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _track(seq_path: Path, out: Path, *, params=None, start=None, direction=None, stream=None):
+    from .progress import Progress
+    from .run import run_sequence, write_result
+    from .sequence import Sequence
+
+    seq = Sequence(seq_path)
+    bar = Progress("track", len(seq.frames) - 1, stream)
+    warnings = []
+
+    def warn(msg):
+        warnings.append(msg)
+
+    res = run_sequence(seq, params=params, start=start, direction=direction, warn=warn,
+                       on_frame=lambda log: bar.update())  # fmt: skip
+    bar.close()
+    write_result(out, res.arrays)
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    return seq, res
+
+
+def _summary(res) -> str:
+    a = res.arrays
+    ms = a["ms"][1:]
+    status = a["status"]
+    counts = {s: int(np.sum(status == s)) for s in ("ok", "degraded", "lost")}
+    stage = np.median(a["stage_ms"][1:], axis=0) if len(ms) else np.zeros(4)
+    lost = np.flatnonzero(status == "lost")
+    lines = [
+        f"frames tracked       {len(a['frames'])} ({', '.join(f'{v} {k}' for k, v in counts.items())})",
+        f"parameters           {len(a['param_names'])}: {', '.join(a['param_names'])}",
+        f"speed                {1000 / np.median(ms):.1f} frames/s (median {np.median(ms):.1f} ms/frame)"
+        if len(ms) else "speed                -",
+        "stages (median ms)   " + ", ".join(f"{n} {v:.2f}" for n, v in zip(a["stage_names"], stage, strict=True)),
+    ]  # fmt: skip
+    if len(lost):
+        lines.append(f"tracking lost from frame {a['frames'][lost[0]]}")
+    return "\n".join(lines)
+
+
+def _run(args) -> int:
+    out = args.output or args.seq / "result.npz"
+    seq, res = _track(args.seq, out, params=args.params, start=args.start, direction=args.direction,
+                      stream=_stream(args))  # fmt: skip
+    print(_summary(res))
+    print(f"wrote {out}")
+    return 0
+
+
+def _eval(args) -> int:
+    from .evaluate import evaluate
+    from .result import load_npz, model_of
+
+    result = load_npz(args.result, "result")
+    truth = load_npz(args.truth, "truth")
+    print(evaluate(model_of(result), result, truth).summary())
+    return 0
+
+
+def _overlay(args) -> int:
+    from .io import write_image
+    from .overlay import draw_outline
+    from .sequence import Sequence
+
+    seq = Sequence(args.seq)
+    frame = seq.start if args.frame is None else args.frame
+    if frame not in seq.frames:
+        raise MjtrackError(f"--frame {frame}: not a frame of {seq.folder} "
+                           f"(frames {seq.frames[0]} to {seq.frames[-1]})")  # fmt: skip
+    img = draw_outline(seq.source.read(frame), seq.model, seq.q0, seq.camera_at(frame))
+    out = args.output or seq.folder / f"overlay_{frame:06d}.png"
+    write_image(out, img)
+    print(f"wrote {out} (the start pose of {seq.settings_path.name} over frame {frame})")
+    return 0
+
+
+def _demo(args) -> int:
+    import shutil
+
+    from .evaluate import evaluate
+    from .io import write_image
+    from .overlay import draw_outline
+    from .result import load_npz
+    from .sequence import Sequence
+
+    out: Path = args.out
+    seq_dir = out / "seq"
+    if seq_dir.exists():
+        shutil.rmtree(seq_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    _synth(argparse.Namespace(out=seq_dir, motion=args.motion, size=args.size, fps=30.0,
+                              frames=args.frames, noise=0.0, seed=0, azimuth=None, distance=3.0,
+                              params=args.params, quiet=args.quiet))  # fmt: skip
+    print(f"synthesised {args.frames} frames of '{args.motion}' in {time.perf_counter() - t0:.1f} s")
+    result_path = out / "result.npz"
+    seq, res = _track(seq_dir, result_path, stream=_stream(args))
+    print(_summary(res))
+    ev = evaluate(seq.model, res.arrays, load_npz(seq.truth_path(), "truth"))
+    print(ev.summary())
+    # A contact sheet of the tracked outline over every 15th frame.
+    a = res.arrays
+    picks = list(range(0, len(a["frames"]), max(1, len(a["frames"]) // 6)))[:6]
+    tiles = [draw_outline(seq.source.read(int(a["frames"][i])), seq.model, a["qpos"][i],
+                          seq.camera_at(int(a["frames"][i]))) for i in picks]  # fmt: skip
+    rows = [np.hstack(tiles[i : i + 3]) for i in range(0, len(tiles) - len(tiles) % 3 or 1, 3)]
+    sheet = np.vstack(rows) if len(tiles) >= 3 else np.hstack(tiles)
+    write_image(out / "overlay_sheet.png", sheet)
+    print(f"wrote {result_path} and {out / 'overlay_sheet.png'}")
+    return 0
+
+
+_COMMANDS = {"demo": _demo, "synth": _synth, "run": _run, "eval": _eval, "overlay": _overlay}
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

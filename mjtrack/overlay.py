@@ -1,0 +1,46 @@
+"""The model's outline drawn over a frame (the paper's Figs. 6 and 7)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .camera import Camera
+from .maps import RaycastMaps
+from .model import BodyModel
+
+
+def outline_mask(body: np.ndarray) -> np.ndarray:
+    """(H, W) bool: pixels of the region map on the model's outline or between two parts."""
+    edge = np.zeros(body.shape, bool)
+    diff_v = body[1:] != body[:-1]
+    diff_h = body[:, 1:] != body[:, :-1]
+    edge[1:] |= diff_v & (body[1:] >= 0)
+    edge[:-1] |= diff_v & (body[:-1] >= 0)
+    edge[:, 1:] |= diff_h & (body[:, 1:] >= 0)
+    edge[:, :-1] |= diff_h & (body[:, :-1] >= 0)
+    return edge
+
+
+def draw_outline(image: np.ndarray, model: BodyModel, qpos: np.ndarray, camera: Camera,
+                 *, colour=(255, 255, 255)) -> np.ndarray:  # fmt: skip
+    """An RGB copy of ``image`` with the outline of the model posed at ``qpos`` drawn on it.
+
+    Parameters
+    ----------
+    image : (H, W) or (H, W, 3) ndarray
+        The frame (grey or RGB, 8 or 16 bit).
+    model : BodyModel
+    qpos : (nq,) ndarray
+        The pose, rad and m.
+    camera : Camera
+    colour : RGB triple
+    """
+    img = np.asarray(image)
+    if img.dtype == np.uint16:
+        img = (img / 257).astype(np.uint8)
+    if img.ndim == 2:
+        img = np.repeat(img[..., None], 3, axis=2)
+    img = np.ascontiguousarray(img[..., :3]).copy()
+    maps = RaycastMaps(model)(model.kinematics(qpos), camera)
+    img[outline_mask(maps.body)] = colour
+    return img

@@ -1,0 +1,34 @@
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from pathlib import Path  # noqa: E402
+
+import pytest  # noqa: E402
+
+SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+
+
+@pytest.fixture(scope="session")
+def body_model():
+    from mjtrack.model import BodyModel
+
+    return BodyModel.from_size()
+
+
+@pytest.fixture(scope="session")
+def synth_seq(tmp_path_factory):
+    """Make (and cache for the session) a synthetic sequence folder."""
+    cache = {}
+
+    def make(motion="walk", frames=20, size=(320, 240), **kw):
+        key = (motion, frames, size, tuple(sorted(kw.items())))
+        if key not in cache:
+            from mjtrack.synth import synthesise
+
+            out = tmp_path_factory.mktemp(f"{motion}{frames}")
+            synthesise(out / "seq", motion=motion, frames=frames, width=size[0], height=size[1], **kw)
+            cache[key] = out / "seq"
+        return cache[key]
+
+    return make
