@@ -212,8 +212,19 @@ def body_xml(size: BodySize | None = None, *, name: str = "human") -> str:
         "shoe": ("0.15 0.10 0.08", "0.50 0.45 0.40"),
     }
     for mat, (rgb1, rgb2) in palette.items():
-        _sub(asset, "texture", name=mat, type="cube", builtin="flat", mark="random",
-             random="0.1", width="128", height="128", rgb1=rgb1, rgb2=rgb2)  # fmt: skip
+        _sub(
+            asset,
+            "texture",
+            name=mat,
+            type="cube",
+            builtin="flat",
+            mark="random",
+            random="0.1",
+            width="128",
+            height="128",
+            rgb1=rgb1,
+            rgb2=rgb2,
+        )
         _sub(asset, "material", name=mat, texture=mat)
 
     default = _sub(root, "default")
@@ -235,25 +246,52 @@ def body_xml(size: BodySize | None = None, *, name: str = "human") -> str:
         if joint == "root_z":
             attrs["ref"] = _fmt(s.hip_height)
         _sub(pelvis, "joint", class_="root" if joint in ROOT_JOINTS[:3] else "root_rot", **attrs)
-    _sub(pelvis, "geom", name="pelvis", class_="trunk", material="trousers",
-         pos=_fmt(0, 0, 0.4 * (s.waist_height - s.hip_height)),
-         size=_fmt(s.pelvis_depth / 2, s.pelvis_width / 2, 0.65 * (s.waist_height - s.hip_height)))  # fmt: skip
+    _sub(
+        pelvis,
+        "geom",
+        name="pelvis",
+        class_="trunk",
+        material="trousers",
+        pos=_fmt(0, 0, 0.4 * (s.waist_height - s.hip_height)),
+        size=_fmt(s.pelvis_depth / 2, s.pelvis_width / 2, 0.65 * (s.waist_height - s.hip_height)),
+    )
 
     chest = _sub(pelvis, "body", name="chest", pos=_fmt(0, 0, s.waist_height - s.hip_height))
     _joint(chest, "waist_flex", "0 1 0")
     _joint(chest, "waist_bend", "1 0 0")
     _joint(chest, "waist_twist", "0 0 1")
     half = (s.chest_top - s.waist_height) / 2
-    _sub(chest, "geom", name="chest", class_="trunk", material="shirt", pos=_fmt(0, 0, half),
-         size=_fmt(s.chest_depth / 2, s.chest_width / 2, half))  # fmt: skip
+    _sub(
+        chest,
+        "geom",
+        name="chest",
+        class_="trunk",
+        material="shirt",
+        pos=_fmt(0, 0, half),
+        size=_fmt(s.chest_depth / 2, s.chest_width / 2, half),
+    )
 
     head = _sub(chest, "body", name="head", pos=_fmt(0, 0, s.neck_height - s.waist_height))
     neck_base = s.chest_top - s.neck_height
-    _sub(head, "geom", name="neck", class_="limb", material="skin", size=_fmt(s.neck_radius),
-         fromto=_fmt(0, 0, neck_base, 0, 0, s.head_radius * 0.5))  # fmt: skip
+    _sub(
+        head,
+        "geom",
+        name="neck",
+        class_="limb",
+        material="skin",
+        size=_fmt(s.neck_radius),
+        fromto=_fmt(0, 0, neck_base, 0, 0, s.head_radius * 0.5),
+    )
     centre = 1.1 * s.head_radius
-    _sub(head, "geom", name="head", class_="head", material="skin", pos=_fmt(0, 0, centre),
-         size=_fmt(s.head_radius, 0.25 * s.head_radius))  # fmt: skip
+    _sub(
+        head,
+        "geom",
+        name="head",
+        class_="head",
+        material="skin",
+        pos=_fmt(0, 0, centre),
+        size=_fmt(s.head_radius, 0.25 * s.head_radius),
+    )
     _sub(head, "site", name="head", pos=_fmt(0, 0, centre))
 
     for side in SIDES:
@@ -278,22 +316,47 @@ def _axes(sign: float) -> tuple[str, str, str]:
 
 def _arm(chest: ET.Element, s: BodySize, side: str, sign: float) -> None:
     flex, abduct, twist = _axes(sign)
-    upper = _sub(chest, "body", name=f"{side}_upper_arm",
-                 pos=_fmt(0, sign * s.shoulder_width / 2, s.shoulder_height - s.waist_height))  # fmt: skip
+    upper = _sub(
+        chest,
+        "body",
+        name=f"{side}_upper_arm",
+        pos=_fmt(0, sign * s.shoulder_width / 2, s.shoulder_height - s.waist_height),
+    )
     _joint(upper, f"{side}_shoulder_flex", flex)
     _joint(upper, f"{side}_shoulder_abduct", abduct)
     _joint(upper, f"{side}_shoulder_twist", twist)
-    _sub(upper, "geom", name=f"{side}_upper_arm", class_="limb", material="shirt",
-         size=_fmt(s.upper_arm_radius), fromto=_fmt(0, 0, 0, 0, 0, -s.upper_arm_length))  # fmt: skip
+    _sub(
+        upper,
+        "geom",
+        name=f"{side}_upper_arm",
+        class_="limb",
+        material="shirt",
+        size=_fmt(s.upper_arm_radius),
+        fromto=_fmt(0, 0, 0, 0, 0, -s.upper_arm_length),
+    )
     _sub(upper, "site", name=f"{side}_shoulder")
 
     fore = _sub(upper, "body", name=f"{side}_forearm", pos=_fmt(0, 0, -s.upper_arm_length))
     _joint(fore, f"{side}_elbow", "0 -1 0")
-    _sub(fore, "geom", name=f"{side}_forearm", class_="limb", material="shirt",
-         size=_fmt(s.forearm_radius), fromto=_fmt(0, 0, 0, 0, 0, -s.forearm_length))  # fmt: skip
+    _sub(
+        fore,
+        "geom",
+        name=f"{side}_forearm",
+        class_="limb",
+        material="shirt",
+        size=_fmt(s.forearm_radius),
+        fromto=_fmt(0, 0, 0, 0, 0, -s.forearm_length),
+    )
     hand_end = s.forearm_length + 0.75 * s.hand_length - s.hand_radius
-    _sub(fore, "geom", name=f"{side}_hand", class_="limb", material="skin",
-         size=_fmt(s.hand_radius), fromto=_fmt(0, 0, -s.forearm_length, 0, 0, -hand_end))  # fmt: skip
+    _sub(
+        fore,
+        "geom",
+        name=f"{side}_hand",
+        class_="limb",
+        material="skin",
+        size=_fmt(s.hand_radius),
+        fromto=_fmt(0, 0, -s.forearm_length, 0, 0, -hand_end),
+    )
     _sub(fore, "site", name=f"{side}_elbow")
     _sub(fore, "site", name=f"{side}_wrist", pos=_fmt(0, 0, -s.forearm_length))
 
@@ -304,22 +367,42 @@ def _leg(pelvis: ET.Element, s: BodySize, side: str, sign: float) -> None:
     _joint(thigh, f"{side}_hip_flex", flex)
     _joint(thigh, f"{side}_hip_abduct", abduct)
     _joint(thigh, f"{side}_hip_twist", twist)
-    _sub(thigh, "geom", name=f"{side}_thigh", class_="limb", material="trousers",
-         size=_fmt(s.thigh_radius), fromto=_fmt(0, 0, 0, 0, 0, -s.thigh_length))  # fmt: skip
+    _sub(
+        thigh,
+        "geom",
+        name=f"{side}_thigh",
+        class_="limb",
+        material="trousers",
+        size=_fmt(s.thigh_radius),
+        fromto=_fmt(0, 0, 0, 0, 0, -s.thigh_length),
+    )
     _sub(thigh, "site", name=f"{side}_hip")
 
     shin = _sub(thigh, "body", name=f"{side}_shin", pos=_fmt(0, 0, -s.thigh_length))
     _joint(shin, f"{side}_knee", "0 1 0")
-    _sub(shin, "geom", name=f"{side}_shin", class_="limb", material="trousers",
-         size=_fmt(s.shin_radius), fromto=_fmt(0, 0, 0, 0, 0, -s.shin_length))  # fmt: skip
+    _sub(
+        shin,
+        "geom",
+        name=f"{side}_shin",
+        class_="limb",
+        material="trousers",
+        size=_fmt(s.shin_radius),
+        fromto=_fmt(0, 0, 0, 0, 0, -s.shin_length),
+    )
     _sub(shin, "site", name=f"{side}_knee")
 
     foot = _sub(shin, "body", name=f"{side}_foot", pos=_fmt(0, 0, -s.shin_length))
     _joint(foot, f"{side}_ankle", "0 -1 0")
     heel = 0.22 * s.foot_length
-    _sub(foot, "geom", name=f"{side}_foot", class_="trunk", material="shoe",
-         pos=_fmt(s.foot_length / 2 - heel, 0, -s.ankle_height / 2),
-         size=_fmt(s.foot_length / 2, s.foot_width / 2, s.ankle_height / 2))  # fmt: skip
+    _sub(
+        foot,
+        "geom",
+        name=f"{side}_foot",
+        class_="trunk",
+        material="shoe",
+        pos=_fmt(s.foot_length / 2 - heel, 0, -s.ankle_height / 2),
+        size=_fmt(s.foot_length / 2, s.foot_width / 2, s.ankle_height / 2),
+    )
     _sub(foot, "site", name=f"{side}_ankle")
     _sub(foot, "site", name=f"{side}_heel", pos=_fmt(-heel, 0, -s.ankle_height))
     _sub(foot, "site", name=f"{side}_toe", pos=_fmt(s.foot_length - heel, 0, -s.ankle_height))

@@ -20,7 +20,9 @@ def _size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(x) for x in text.lower().split("x"))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 320x240, got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected WIDTHxHEIGHT such as 320x240, got {text!r}"
+        ) from None
     if not (8 <= w <= 4096 and 8 <= h <= 4096):
         raise argparse.ArgumentTypeError(f"size {text} is not between 8x8 and 4096x4096")
     return w, h
@@ -65,8 +67,12 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--frames", type=_positive_int, default=90)
     s.add_argument("--noise", type=float, default=0.0, help="pixel noise sigma, grey levels")
     s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--azimuth", type=float, default=None,
-                   help="camera azimuth from the right side toward the front, degrees")  # fmt: skip
+    s.add_argument(
+        "--azimuth",
+        type=float,
+        default=None,
+        help="camera azimuth from the right side toward the front, degrees",
+    )
     s.add_argument("--distance", type=float, default=3.0, help="camera distance, m")
     s.add_argument("--params", default=None, help="profile the settings name")
     quiet(s)
@@ -118,9 +124,20 @@ def _synth(args) -> int:
         raise unknown_name("motion", args.motion, MOTIONS, where="--motion")
     bar = Progress("synth", args.frames, _stream(args))
     kw = {} if args.azimuth is None else {"azimuth": args.azimuth}
-    synthesise(args.out, motion=args.motion, width=args.size[0], height=args.size[1], fps=args.fps,
-               frames=args.frames, noise=args.noise, seed=args.seed, distance=args.distance,
-               profile=args.params, progress=bar.update, **kw)  # fmt: skip
+    synthesise(
+        args.out,
+        motion=args.motion,
+        width=args.size[0],
+        height=args.size[1],
+        fps=args.fps,
+        frames=args.frames,
+        noise=args.noise,
+        seed=args.seed,
+        distance=args.distance,
+        profile=args.params,
+        progress=bar.update,
+        **kw,
+    )
     bar.close()
     print(f"wrote {args.out}")
     return 0
@@ -138,8 +155,14 @@ def _track(seq_path: Path, out: Path, *, params=None, start=None, direction=None
     def warn(msg):
         warnings.append(msg)
 
-    res = run_sequence(seq, params=params, start=start, direction=direction, warn=warn,
-                       on_frame=lambda log: bar.update())  # fmt: skip
+    res = run_sequence(
+        seq,
+        params=params,
+        start=start,
+        direction=direction,
+        warn=warn,
+        on_frame=lambda log: bar.update(),
+    )
     bar.close()
     write_result(out, res.arrays)
     for w in warnings:
@@ -158,9 +181,11 @@ def _summary(res) -> str:
         f"frames tracked       {len(a['frames'])} ({', '.join(f'{v} {k}' for k, v in counts.items())})",
         f"parameters           {len(a['param_names'])}: {', '.join(a['param_names'])}",
         f"speed                {1000 / np.median(ms):.1f} frames/s (median {np.median(ms):.1f} ms/frame)"
-        if len(ms) else "speed                -",
-        "stages (median ms)   " + ", ".join(f"{n} {v:.2f}" for n, v in zip(a["stage_names"], stage, strict=True)),
-    ]  # fmt: skip
+        if len(ms)
+        else "speed                -",
+        "stages (median ms)   "
+        + ", ".join(f"{n} {v:.2f}" for n, v in zip(a["stage_names"], stage, strict=True)),
+    ]
     if len(lost):
         lines.append(f"tracking lost from frame {a['frames'][lost[0]]}")
     return "\n".join(lines)
@@ -168,8 +193,14 @@ def _summary(res) -> str:
 
 def _run(args) -> int:
     out = args.output or args.seq / "result.npz"
-    seq, res = _track(args.seq, out, params=args.params, start=args.start, direction=args.direction,
-                      stream=_stream(args))  # fmt: skip
+    seq, res = _track(
+        args.seq,
+        out,
+        params=args.params,
+        start=args.start,
+        direction=args.direction,
+        stream=_stream(args),
+    )
     print(_summary(res))
     print(f"wrote {out}")
     return 0
@@ -193,8 +224,10 @@ def _overlay(args) -> int:
     seq = Sequence(args.seq)
     frame = seq.start if args.frame is None else args.frame
     if frame not in seq.frames:
-        raise MjtrackError(f"--frame {frame}: not a frame of {seq.folder} "
-                           f"(frames {seq.frames[0]} to {seq.frames[-1]})")  # fmt: skip
+        raise MjtrackError(
+            f"--frame {frame}: not a frame of {seq.folder} "
+            f"(frames {seq.frames[0]} to {seq.frames[-1]})"
+        )
     img = draw_outline(seq.source.read(frame), seq.model, seq.q0, seq.camera_at(frame))
     out = args.output or seq.folder / f"overlay_{frame:06d}.png"
     write_image(out, img)
@@ -209,7 +242,6 @@ def _demo(args) -> int:
     from .io import write_image
     from .overlay import draw_outline
     from .result import load_npz
-    from .sequence import Sequence
 
     out: Path = args.out
     seq_dir = out / "seq"
@@ -217,10 +249,24 @@ def _demo(args) -> int:
         shutil.rmtree(seq_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    _synth(argparse.Namespace(out=seq_dir, motion=args.motion, size=args.size, fps=30.0,
-                              frames=args.frames, noise=0.0, seed=0, azimuth=None, distance=3.0,
-                              params=args.params, quiet=args.quiet))  # fmt: skip
-    print(f"synthesised {args.frames} frames of '{args.motion}' in {time.perf_counter() - t0:.1f} s")
+    _synth(
+        argparse.Namespace(
+            out=seq_dir,
+            motion=args.motion,
+            size=args.size,
+            fps=30.0,
+            frames=args.frames,
+            noise=0.0,
+            seed=0,
+            azimuth=None,
+            distance=3.0,
+            params=args.params,
+            quiet=args.quiet,
+        )
+    )
+    print(
+        f"synthesised {args.frames} frames of '{args.motion}' in {time.perf_counter() - t0:.1f} s"
+    )
     result_path = out / "result.npz"
     seq, res = _track(seq_dir, result_path, stream=_stream(args))
     print(_summary(res))
@@ -229,8 +275,15 @@ def _demo(args) -> int:
     # A contact sheet of the tracked outline over every 15th frame.
     a = res.arrays
     picks = list(range(0, len(a["frames"]), max(1, len(a["frames"]) // 6)))[:6]
-    tiles = [draw_outline(seq.source.read(int(a["frames"][i])), seq.model, a["qpos"][i],
-                          seq.camera_at(int(a["frames"][i]))) for i in picks]  # fmt: skip
+    tiles = [
+        draw_outline(
+            seq.source.read(int(a["frames"][i])),
+            seq.model,
+            a["qpos"][i],
+            seq.camera_at(int(a["frames"][i])),
+        )
+        for i in picks
+    ]
     rows = [np.hstack(tiles[i : i + 3]) for i in range(0, len(tiles) - len(tiles) % 3 or 1, 3)]
     sheet = np.vstack(rows) if len(tiles) >= 3 else np.hstack(tiles)
     write_image(out / "overlay_sheet.png", sheet)

@@ -48,13 +48,16 @@ class Evaluation:
     per_joint: dict
 
     def summary(self) -> str:
-        past = ", ".join(map(str, self.past_bound[:20])) + (" ..." if len(self.past_bound) > 20 else "")
+        past = ", ".join(map(str, self.past_bound[:20])) + (
+            " ..." if len(self.past_bound) > 20 else ""
+        )
         lines = [
             f"frames compared      {self.frames}",
             f"joint RMSE           {self.joint_rmse:.2f} degrees",
             f"root error           {self.root_error:.1f} mm (max {self.root_error_max:.1f})",
             f"MPJPE                {self.mpjpe:.1f} mm over {len(self.keypoints)} keypoints",
-            f"frames past {LOST_DEGREES:g} deg  {len(self.past_bound)}" + (f": {past}" if past else ""),
+            f"frames past {LOST_DEGREES:g} deg  {len(self.past_bound)}"
+            + (f": {past}" if past else ""),
         ]
         worst = sorted(self.per_joint.items(), key=lambda kv: -kv[1])[:5]
         if worst:
@@ -93,9 +96,16 @@ def evaluate(model: BodyModel, result: dict, truth: dict) -> Evaluation:
         err = np.degrees(q[:, adr] - qt[:, adr])
         per_joint = {n: float(np.sqrt(np.mean(err[:, i] ** 2))) for i, n in enumerate(hinge)}
     joint_rmse = float(np.sqrt(np.mean(err**2))) if err.size else math.nan
-    past = tuple(int(f) for f in common[np.any(np.abs(err) > LOST_DEGREES, axis=1)]) if err.size else ()
-    root = [m.jnt_qposadr[model.joint_id(n)] for n in ("root_x", "root_y", "root_z")
-            if n in model.joint_names]  # fmt: skip
+    past = (
+        tuple(int(f) for f in common[np.any(np.abs(err) > LOST_DEGREES, axis=1)])
+        if err.size
+        else ()
+    )
+    root = [
+        m.jnt_qposadr[model.joint_id(n)]
+        for n in ("root_x", "root_y", "root_z")
+        if n in model.joint_names
+    ]
     root_d = np.linalg.norm(q[:, root] - qt[:, root], axis=1) * 1000 if root else np.zeros(1)
     # Keypoints explained by the estimate: every joint above them that moves in the truth is
     # estimated (the paper's profiles leave the far limbs out).

@@ -45,8 +45,9 @@ class FrameSource:
             self._files = numbered
         elif self.path.is_file():
             if self.path.suffix.lower() not in VIDEO_SUFFIXES:
-                raise MjtrackError(f"{self.path}: not a frame folder or a video file "
-                                   f"({', '.join(VIDEO_SUFFIXES)})")  # fmt: skip
+                raise MjtrackError(
+                    f"{self.path}: not a frame folder or a video file ({', '.join(VIDEO_SUFFIXES)})"
+                )
             cap = cv2.VideoCapture(str(self.path))
             if not cap.isOpened():
                 raise MjtrackError(f"{self.path}: cannot open the video")
@@ -76,7 +77,9 @@ class FrameSource:
             f = self._files[index]
             img = cv2.imread(str(f), cv2.IMREAD_UNCHANGED)
             if img is None:
-                raise MjtrackError(f"{f}: cannot read the image (missing, truncated or not an image)")
+                raise MjtrackError(
+                    f"{f}: cannot read the image (missing, truncated or not an image)"
+                )
             if img.ndim == 3:
                 img = img[..., [2, 1, 0, 3][: img.shape[2]]] if img.shape[2] in (3, 4) else img
         else:
@@ -93,8 +96,10 @@ class FrameSource:
         if self.size is None:
             self.size = size
         elif size != self.size:
-            raise MjtrackError(f"{self.name(index)}: frame is {size[0]}x{size[1]}, "
-                               f"the others are {self.size[0]}x{self.size[1]}")  # fmt: skip
+            raise MjtrackError(
+                f"{self.name(index)}: frame is {size[0]}x{size[1]}, "
+                f"the others are {self.size[0]}x{self.size[1]}"
+            )
 
     def _read_video(self, index: int) -> np.ndarray:
         if self._video is None or index < self._next:
@@ -109,8 +114,10 @@ class FrameSource:
         while self._next <= index:
             ok, frame = self._video.read()
             if not ok:
-                raise MjtrackError(f"{self.path}: the video ends at frame {self._next}, "
-                                   f"before frame {index} (it claims {len(self.indices)})")  # fmt: skip
+                raise MjtrackError(
+                    f"{self.path}: the video ends at frame {self._next}, "
+                    f"before frame {index} (it claims {len(self.indices)})"
+                )
             self._next += 1
         return frame[..., ::-1]
 

@@ -28,7 +28,9 @@ def to_gray(image: np.ndarray, *, where: str = "image") -> np.ndarray:
         if a.size and np.nanmax(a) <= 1.0:
             a = a * 255.0
     else:
-        raise MjtrackError(f"{where}: pixel type {a.dtype} is not supported (uint8, uint16 or float)")
+        raise MjtrackError(
+            f"{where}: pixel type {a.dtype} is not supported (uint8, uint16 or float)"
+        )
     if a.ndim == 3 and a.shape[2] in (3, 4):
         a = a[..., :3] @ np.array([0.299, 0.587, 0.114], np.float32)
     elif a.ndim != 2:

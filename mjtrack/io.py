@@ -18,7 +18,9 @@ def atomic_path(path: str | Path, suffix: str = ""):
     path = Path(path)
     if path.parent and not path.parent.exists():
         raise MjtrackError(f"{path}: the folder {path.parent} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix or path.suffix, dir=path.parent)
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{path.name}.", suffix=suffix or path.suffix, dir=path.parent
+    )
     os.close(fd)
     try:
         yield Path(tmp)

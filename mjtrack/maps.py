@@ -88,8 +88,9 @@ class RaycastMaps:
         geomid = np.empty(n, np.int32)
         dist = np.empty(n)
         group = None if self._any_group else self._group
-        mujoco.mj_multiRay(self.model.model, data, camera.position, vec, group, 1, -1, geomid, dist,
-                           None, n, 1e6)  # fmt: skip
+        mujoco.mj_multiRay(
+            self.model.model, data, camera.position, vec, group, 1, -1, geomid, dist, None, n, 1e6
+        )
         hit = geomid >= 0
         # The rays have unit camera z, so the distance along them is the camera depth.
         sub_body = np.full(n, -1, np.int16)
@@ -134,8 +135,9 @@ class RenderMaps:
     def __call__(self, data: mujoco.MjData, camera: Camera) -> Maps:
         m = self.model.model
         set_mujoco_camera(m, data, self.model.cam_id, camera)
-        mujoco.mjv_updateScene(m, data, self._option, None, self._cam,
-                               mujoco.mjtCatBit.mjCAT_ALL, self._scene)  # fmt: skip
+        mujoco.mjv_updateScene(
+            m, data, self._option, None, self._cam, mujoco.mjtCatBit.mjCAT_ALL, self._scene
+        )
         with self._ctx.current():
             mujoco.mjr_render(self._ctx.rect, self._scene, self._ctx.con)
             mujoco.mjr_readPixels(self._rgb, self._depth, self._ctx.rect, self._ctx.con)

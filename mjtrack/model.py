@@ -68,7 +68,9 @@ class BodyModel:
         if m.nbody < 2 or not len(self.body_ids):
             raise MjtrackError(f"{source}: the model has no body with geoms to track")
         self.site_names = tuple(m.site(s).name for s in range(m.nsite))
-        self.keypoint_ids = np.array([self.site_names.index(k) for k in KEYPOINTS if k in self.site_names], int)
+        self.keypoint_ids = np.array(
+            [self.site_names.index(k) for k in KEYPOINTS if k in self.site_names], int
+        )
         self.keypoint_names = tuple(self.site_names[i] for i in self.keypoint_ids)
 
     @classmethod
@@ -125,12 +127,15 @@ class BodyModel:
     def hinge_joints(self) -> tuple[str, ...]:
         m = self.model
         return tuple(
-            n for j, n in enumerate(self.joint_names) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
+            n
+            for j, n in enumerate(self.joint_names)
+            if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
         )
 
     # ----------------------------------------------------------------- poses
-    def qpos_from_named(self, values: Mapping[str, float], *, degrees: bool = False,
-                        where: str = "") -> np.ndarray:  # fmt: skip
+    def qpos_from_named(
+        self, values: Mapping[str, float], *, degrees: bool = False, where: str = ""
+    ) -> np.ndarray:
         """A qpos (nq,) from named joint values; unnamed joints keep their reference value.
 
         Parameters
@@ -210,8 +215,11 @@ class BodyModel:
         d = self.kinematics(qpos)
         dist = {}
         for side in SIDES:
-            ids = [self.site_names.index(f"{side}_{p}") for p in ("shoulder", "hip")
-                   if f"{side}_{p}" in self.site_names]  # fmt: skip
+            ids = [
+                self.site_names.index(f"{side}_{p}")
+                for p in ("shoulder", "hip")
+                if f"{side}_{p}" in self.site_names
+            ]
             if not ids:
                 return "right"
             dist[side] = float(np.linalg.norm(d.site_xpos[ids] - camera_position, axis=1).mean())

@@ -99,14 +99,22 @@ def _sole_points(model: BodyModel, qpos: np.ndarray) -> np.ndarray:
     return out
 
 
-def _plant_feet(model: BodyModel, qpos: np.ndarray, yaw: np.ndarray, dt: float,
-                ground=lambda x: np.zeros_like(x), smooth: float = 0.0) -> np.ndarray:  # fmt: skip
+def _plant_feet(
+    model: BodyModel,
+    qpos: np.ndarray,
+    yaw: np.ndarray,
+    dt: float,
+    ground=lambda x: np.zeros_like(x),
+    smooth: float = 0.0,
+) -> np.ndarray:
     """Set the root path so the stance foot does not slide and the lower foot is on the ground.
 
     The stance foot is the lower one (relative to the pelvis). The pelvis moves forward at the
     speed the stance foot moves backward; its height puts the stance sole on ``ground(x)``.
     """
-    ix, iy, iz = (model.model.jnt_qposadr[model.joint_id(n)] for n in ("root_x", "root_y", "root_z"))
+    ix, iy, iz = (
+        model.model.jnt_qposadr[model.joint_id(n)] for n in ("root_x", "root_y", "root_z")
+    )
     q = qpos.copy()
     q[:, ix] = q[:, iy] = 0.0
     q[:, iz] = model.model.qpos0[iz]
@@ -212,8 +220,10 @@ def generate(model: BodyModel, name: str, *, frames: int, fps: float) -> Motion:
         hip = d.site_xpos[model.site_names.index("right_hip")]
         knee = d.site_xpos[model.site_names.index("right_knee")]
         radius = float(model.model.geom_size[model.model.geom("right_thigh").id, 0])
-        props["chair"] = (float(hip[0] + 0.15 * (knee[0] - hip[0])) - 0.05,
-                          float(min(hip[2], knee[2]) - radius))  # fmt: skip
+        props["chair"] = (
+            float(hip[0] + 0.15 * (knee[0] - hip[0])) - 0.05,
+            float(min(hip[2], knee[2]) - radius),
+        )
     else:
         qpos = _plant_feet(model, qpos, yaw, dt)
     return Motion(name, qpos, camera, props, "walk" if name == "walk" else name)

@@ -21,8 +21,9 @@ def outline_mask(body: np.ndarray) -> np.ndarray:
     return edge
 
 
-def draw_outline(image: np.ndarray, model: BodyModel, qpos: np.ndarray, camera: Camera,
-                 *, colour=(255, 255, 255)) -> np.ndarray:  # fmt: skip
+def draw_outline(
+    image: np.ndarray, model: BodyModel, qpos: np.ndarray, camera: Camera, *, colour=(255, 255, 255)
+) -> np.ndarray:
     """An RGB copy of ``image`` with the outline of the model posed at ``qpos`` drawn on it.
 
     Parameters

@@ -26,17 +26,43 @@ VIRTUAL = ("root_forward",)
 _PAPER = {
     # Going down stairs (Section 6.1): torso forward and vertical translation, and rotation of
     # shoulder, elbow, hip and knee about the body's left-right axis.
-    "stairs": ("root_forward", "root_z", "{s}_shoulder_flex", "{s}_elbow", "{s}_hip_flex",
-               "{s}_knee"),  # fmt: skip
+    "stairs": (
+        "root_forward",
+        "root_z",
+        "{s}_shoulder_flex",
+        "{s}_elbow",
+        "{s}_hip_flex",
+        "{s}_knee",
+    ),
     # Plain side-view walking uses the same six.
-    "walk": ("root_forward", "root_z", "{s}_shoulder_flex", "{s}_elbow", "{s}_hip_flex",
-             "{s}_knee"),  # fmt: skip
+    "walk": (
+        "root_forward",
+        "root_z",
+        "{s}_shoulder_flex",
+        "{s}_elbow",
+        "{s}_hip_flex",
+        "{s}_knee",
+    ),
     # Standing up from a chair (6.2): the stairs set plus the waist about the left-right axis.
-    "chair": ("root_forward", "root_z", "waist_flex", "{s}_shoulder_flex", "{s}_elbow",
-              "{s}_hip_flex", "{s}_knee"),  # fmt: skip
+    "chair": (
+        "root_forward",
+        "root_z",
+        "waist_flex",
+        "{s}_shoulder_flex",
+        "{s}_elbow",
+        "{s}_hip_flex",
+        "{s}_knee",
+    ),
     # Walking round a corner (6.3): the stairs set plus the torso about the vertical axis.
-    "corner": ("root_forward", "root_z", "root_yaw", "{s}_shoulder_flex", "{s}_elbow",
-               "{s}_hip_flex", "{s}_knee"),  # fmt: skip
+    "corner": (
+        "root_forward",
+        "root_z",
+        "root_yaw",
+        "{s}_shoulder_flex",
+        "{s}_elbow",
+        "{s}_hip_flex",
+        "{s}_knee",
+    ),
 }
 _TRUNK = ("pelvis", "chest", "head")
 _PAPER_BODIES = _TRUNK + ("{s}_upper_arm", "{s}_forearm", "{s}_thigh", "{s}_shin")

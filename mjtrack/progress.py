@@ -28,7 +28,11 @@ class Progress:
     def update(self, done: int | None = None) -> None:
         self.done = self.done + 1 if done is None else done
         now = time.perf_counter()
-        if self.stream is None or not self._live or (now - self._last < 0.1 and self.done < self.total):
+        if (
+            self.stream is None
+            or not self._live
+            or (now - self._last < 0.1 and self.done < self.total)
+        ):
             return
         self._last = now
         self._draw(now)
@@ -40,8 +44,9 @@ class Progress:
         width = 24
         filled = int(width * self.done / self.total)
         bar = "#" * filled + "-" * (width - filled)
-        self.stream.write(f"\r{self.label} [{bar}] {self.done}/{self.total} "
-                          f"{rate:5.1f}/s {left:4.0f} s left ")  # fmt: skip
+        self.stream.write(
+            f"\r{self.label} [{bar}] {self.done}/{self.total} {rate:5.1f}/s {left:4.0f} s left "
+        )
         self.stream.flush()
 
     def close(self) -> None:

@@ -76,8 +76,16 @@ class SceneRenderer:
         Render shadows of lights that cast them.
     """
 
-    def __init__(self, m: mujoco.MjModel, width: int, height: int, *, cam_id: int = -1,
-                 shadows: bool = True, geomgroups=(0, 1, 2, 3)):  # fmt: skip
+    def __init__(
+        self,
+        m: mujoco.MjModel,
+        width: int,
+        height: int,
+        *,
+        cam_id: int = -1,
+        shadows: bool = True,
+        geomgroups=(0, 1, 2, 3),
+    ):
         self.m = m
         self.width, self.height = width, height
         self.cam_id = cam_id if cam_id >= 0 else m.ncam - 1
@@ -99,8 +107,9 @@ class SceneRenderer:
         from .maps import set_mujoco_camera
 
         set_mujoco_camera(self.m, data, self.cam_id, camera)
-        mujoco.mjv_updateScene(self.m, data, self._option, None, self._cam,
-                               mujoco.mjtCatBit.mjCAT_ALL, self._scene)  # fmt: skip
+        mujoco.mjv_updateScene(
+            self.m, data, self._option, None, self._cam, mujoco.mjtCatBit.mjCAT_ALL, self._scene
+        )
         with self._ctx.current():
             mujoco.mjr_render(self._ctx.rect, self._scene, self._ctx.con)
             mujoco.mjr_readPixels(self._rgb, None, self._ctx.rect, self._ctx.con)

@@ -49,12 +49,45 @@ from .model import BodyModel
 
 SCHEMA_VERSION = 1
 
-RESULT_KEYS = ("schema", "kind", "qpos", "qvel", "frames", "fps", "joint_names", "param_names",
-               "param_vel", "residual", "iterations", "cond", "status", "ms", "stage_ms",
-               "stage_names", "start", "direction", "camera_size", "camera_focal", "camera_pos",
-               "camera_rot", "keypoint_names", "keypoints", "settings", "model_xml")  # fmt: skip
-TRUTH_KEYS = ("schema", "kind", "qpos", "frames", "fps", "joint_names", "keypoint_names",
-              "keypoints", "model_xml")  # fmt: skip
+RESULT_KEYS = (
+    "schema",
+    "kind",
+    "qpos",
+    "qvel",
+    "frames",
+    "fps",
+    "joint_names",
+    "param_names",
+    "param_vel",
+    "residual",
+    "iterations",
+    "cond",
+    "status",
+    "ms",
+    "stage_ms",
+    "stage_names",
+    "start",
+    "direction",
+    "camera_size",
+    "camera_focal",
+    "camera_pos",
+    "camera_rot",
+    "keypoint_names",
+    "keypoints",
+    "settings",
+    "model_xml",
+)
+TRUTH_KEYS = (
+    "schema",
+    "kind",
+    "qpos",
+    "frames",
+    "fps",
+    "joint_names",
+    "keypoint_names",
+    "keypoints",
+    "model_xml",
+)
 #: Per-frame values that may be non-finite where the frame says why (a lost frame).
 NONFINITE_OK = ("residual", "cond")
 
@@ -64,7 +97,9 @@ def keypoint_series(model: BodyModel, qpos: np.ndarray) -> np.ndarray:
     return np.stack([model.keypoints(q) for q in qpos])
 
 
-def truth_arrays(model: BodyModel, qpos: np.ndarray, frames: np.ndarray, fps: float, motion: str) -> dict:
+def truth_arrays(
+    model: BodyModel, qpos: np.ndarray, frames: np.ndarray, fps: float, motion: str
+) -> dict:
     return {
         "schema": np.int64(SCHEMA_VERSION),
         "kind": np.str_("truth"),
@@ -100,17 +135,21 @@ def load_npz(path: str | Path, kind: str) -> dict:
     except FileNotFoundError:
         raise MjtrackError(f"{path}: no such file") from None
     except Exception as exc:
-        raise MjtrackError(f"{path}: not a readable .npz file ({type(exc).__name__}: {exc})") from None
+        raise MjtrackError(
+            f"{path}: not a readable .npz file ({type(exc).__name__}: {exc})"
+        ) from None
+    if "kind" in data and str(data["kind"]) != kind:
+        raise MjtrackError(f"{path}: this is a {data['kind']} file, expected a {kind} file")
     keys = RESULT_KEYS if kind == "result" else TRUTH_KEYS
     missing = [k for k in keys if k not in data]
     if missing:
         raise MjtrackError(f"{path}: not a {kind} file: missing {', '.join(missing)}")
-    if str(data["kind"]) != kind:
-        raise MjtrackError(f"{path}: this is a {data['kind']} file, expected a {kind} file")
     version = int(data["schema"])
     if version > SCHEMA_VERSION:
-        raise MjtrackError(f"{path}: schema version {version} is newer than this mjtrack reads "
-                           f"({SCHEMA_VERSION}); upgrade mjtrack")  # fmt: skip
+        raise MjtrackError(
+            f"{path}: schema version {version} is newer than this mjtrack reads "
+            f"({SCHEMA_VERSION}); upgrade mjtrack"
+        )
     T = len(data["frames"])
     nq = len(data["joint_names"])
     if data["qpos"].shape != (T, nq):

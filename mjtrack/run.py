@@ -61,8 +61,10 @@ def run_sequence(
     spec = params if params is not None else ts.get("params", "full")
     start = seq.start if start is None else start
     if start not in seq.frames:
-        raise MjtrackError(f"--start {start}: not a frame of {seq.folder} "
-                           f"(frames {seq.frames[0]} to {seq.frames[-1]})")  # fmt: skip
+        raise MjtrackError(
+            f"--start {start}: not a frame of {seq.folder} "
+            f"(frames {seq.frames[0]} to {seq.frames[-1]})"
+        )
     direction = direction or ts.get("direction", "forward")
     side = ts.get("side", "auto")
     if side == "auto":
@@ -70,13 +72,26 @@ def run_sequence(
     bodies = ts.get("bodies")
     if isinstance(bodies, str):
         bodies = [b.strip() for b in bodies.split(",") if b.strip()]
-    pset = resolve(seq.model, spec, side=side, bodies=bodies,
-                   where="--params" if params is not None else f"{where} params")  # fmt: skip
+    pset = resolve(
+        seq.model,
+        spec,
+        side=side,
+        bodies=bodies,
+        where="--params" if params is not None else f"{where} params",
+    )
     opts = seq.track_options(**(options or {}))
     tracker = Tracker(seq.model, pset, options=opts, warn=warn)
     frames = seq.frames if frames is None else frames
-    tr = track(tracker, frames, seq.load, seq.camera_at, seq.q0, start=start, direction=direction,
-               on_frame=on_frame)  # fmt: skip
+    tr = track(
+        tracker,
+        frames,
+        seq.load,
+        seq.camera_at,
+        seq.q0,
+        start=start,
+        direction=direction,
+        on_frame=on_frame,
+    )
     if not np.all(np.isfinite(tr.qpos)):
         raise MjtrackError(f"{seq.folder}: tracking produced non-finite poses")
     settings = dict(seq.settings)

@@ -44,7 +44,9 @@ class Sequence:
         if not self.folder.exists():
             raise MjtrackError(f"{self.folder}: no such sequence folder")
         if not self.folder.is_dir():
-            raise MjtrackError(f"{self.folder}: not a folder (a sequence is a folder with {SETTINGS_FILE})")
+            raise MjtrackError(
+                f"{self.folder}: not a folder (a sequence is a folder with {SETTINGS_FILE})"
+            )
         self.settings_path = self.folder / SETTINGS_FILE
         s = read_settings(self.settings_path)
         self.settings = s
@@ -54,8 +56,13 @@ class Sequence:
         self.frames = list(self.source.indices)
         cam = s["camera"]
         self.width, self.height = int(cam["width"]), int(cam["height"])
-        self._camera_kw = dict(width=self.width, height=self.height, fovy=cam.get("fovy"),
-                               focal=cam.get("focal"), up=cam.get("up", [0.0, 0.0, 1.0]))  # fmt: skip
+        self._camera_kw = dict(
+            width=self.width,
+            height=self.height,
+            fovy=cam.get("fovy"),
+            focal=cam.get("focal"),
+            up=cam.get("up", [0.0, 0.0, 1.0]),
+        )
         try:
             self.camera = Camera.look_at(cam["position"], cam["look_at"], **self._camera_kw)
         except MjtrackError as exc:
@@ -68,17 +75,23 @@ class Sequence:
         self.track_settings = track
         self.start = int(track.get("start", self.frames[0]))
         if self.start not in self.frames:
-            raise MjtrackError(f"{where}: [track] start = {self.start} is not a frame of the sequence "
-                               f"(frames {self.frames[0]} to {self.frames[-1]})")  # fmt: skip
-        self.q0 = self.model.qpos_from_named(s.get("pose", {}), degrees=True, where=f"{where}: [pose]")
+            raise MjtrackError(
+                f"{where}: [track] start = {self.start} is not a frame of the sequence "
+                f"(frames {self.frames[0]} to {self.frames[-1]})"
+            )
+        self.q0 = self.model.qpos_from_named(
+            s.get("pose", {}), degrees=True, where=f"{where}: [pose]"
+        )
         bad = self.model.out_of_range(self.q0)
         if bad:
             m = self.model.model
             j = self.model.joint_id(bad[0])
             lo, hi = (math.degrees(x) for x in m.jnt_range[j])
             v = math.degrees(self.q0[m.jnt_qposadr[j]])
-            raise MjtrackError(f"{where}: [pose] {bad[0]} = {v:.4g} degrees is outside its range "
-                               f"[{lo:.4g}, {hi:.4g}]")  # fmt: skip
+            raise MjtrackError(
+                f"{where}: [pose] {bad[0]} = {v:.4g} degrees is outside its range "
+                f"[{lo:.4g}, {hi:.4g}]"
+            )
 
     def _body_model(self) -> BodyModel:
         body = self.settings.get("body", {})
@@ -126,8 +139,10 @@ class Sequence:
         """Frame ``frame`` in grey levels (H, W) float32, checked against the camera size."""
         img = self.source.gray(frame)
         if img.shape != (self.height, self.width):
-            raise MjtrackError(f"{self.source.name(frame)}: frame is {img.shape[1]}x{img.shape[0]}, "
-                               f"the settings say {self.width}x{self.height}")  # fmt: skip
+            raise MjtrackError(
+                f"{self.source.name(frame)}: frame is {img.shape[1]}x{img.shape[0]}, "
+                f"the settings say {self.width}x{self.height}"
+            )
         return img
 
     def track_options(self, **overrides) -> TrackOptions:

@@ -50,7 +50,9 @@ def _vector3(v):
     ok = (
         isinstance(v, list)
         and len(v) == 3
-        and all(not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x) for x in v)
+        and all(
+            not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x) for x in v
+        )
     )
     return None if ok else "a list of three numbers"
 
@@ -113,6 +115,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "huber": _number(0, 100),
         "proximal_first": _choice("auto", "always", "never"),
         "jump": _number(1, 1e6),
+        "residual_floor": _number(0, 255),
         "maps": _choice("raycast", "render"),
         "cond_warn": _number(1, math.inf),
         "pose_prior": _number(0, 1e6),
@@ -177,7 +180,9 @@ def check_settings(data: dict, *, where: str) -> dict:
                 for sk, sv in v.items():
                     problem = _number(0, 5, lo_open=True)(sv)
                     if problem:
-                        raise MjtrackError(f"{where}: [body.size] {sk}: expected {problem}, got {sv!r}")
+                        raise MjtrackError(
+                            f"{where}: [body.size] {sk}: expected {problem}, got {sv!r}"
+                        )
                 continue
             problem = check(v)
             if problem:

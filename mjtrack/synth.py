@@ -36,7 +36,9 @@ PRINTS = {
 }
 
 
-def blob_print(rng: np.random.Generator, height: int, width: int, colours, blob: float) -> np.ndarray:
+def blob_print(
+    rng: np.random.Generator, height: int, width: int, colours, blob: float
+) -> np.ndarray:
     """A tileable print of random blobs (H, W, 3) uint8.
 
     Parameters
@@ -74,25 +76,31 @@ def _props_xml(motion: Motion) -> tuple[str, str]:
     if "stairs" in motion.props:
         edge, top = motion.props["stairs"]
         # A landing, then the treads descending along +x.
-        world.append(f'    <geom name="landing" type="box" size="2 1.2 {top / 2:.4f}" '
-                     f'pos="{edge - 2:.4f} 0 {top / 2:.4f}" material="prop" group="2"/>')  # fmt: skip
+        world.append(
+            f'    <geom name="landing" type="box" size="2 1.2 {top / 2:.4f}" '
+            f'pos="{edge - 2:.4f} 0 {top / 2:.4f}" material="prop" group="2"/>'
+        )
         for i in range(1, STAIR_STEPS + 1):
             h = top - STAIR_RISE * i
             if h <= 0:
                 break
             x = edge + STAIR_TREAD * (i - 0.5)
-            world.append(f'    <geom name="step{i}" type="box" size="{STAIR_TREAD / 2:.4f} 1.2 {h / 2:.4f}" '
-                         f'pos="{x:.4f} 0 {h / 2:.4f}" material="prop" group="2"/>')  # fmt: skip
+            world.append(
+                f'    <geom name="step{i}" type="box" size="{STAIR_TREAD / 2:.4f} 1.2 {h / 2:.4f}" '
+                f'pos="{x:.4f} 0 {h / 2:.4f}" material="prop" group="2"/>'
+            )
     if "chair" in motion.props:
         x, seat = motion.props["chair"]
         world += [
             f'    <geom name="seat" type="box" size="0.22 0.24 0.025" pos="{x:.4f} 0 {seat - 0.025:.4f}" material="prop" group="2"/>',
             f'    <geom name="back" type="box" size="0.025 0.24 0.25" pos="{x - 0.24:.4f} 0 {seat + 0.25:.4f}" material="prop" group="2"/>',
-        ]  # fmt: skip
+        ]
         for dx in (-0.2, 0.2):
             for dy in (-0.22, 0.22):
-                world.append(f'    <geom type="box" size="0.02 0.02 {seat / 2 - 0.025:.4f}" '
-                             f'pos="{x + dx:.4f} {dy} {seat / 2 - 0.025:.4f}" material="prop" group="2"/>')  # fmt: skip
+                world.append(
+                    f'    <geom type="box" size="0.02 0.02 {seat / 2 - 0.025:.4f}" '
+                    f'pos="{x + dx:.4f} {dy} {seat / 2 - 0.025:.4f}" material="prop" group="2"/>'
+                )
     return "\n".join(world) + "\n", "\n".join(asset) + "\n"
 
 
@@ -114,8 +122,17 @@ def scene_model(size: BodySize, motion: Motion, seed: int) -> mujoco.MjModel:
     return m
 
 
-def camera_path(motion: Motion, model: BodyModel, *, width: int, height: int, fovy: float,
-                distance: float, azimuth: float, elevation: float) -> list[Camera]:  # fmt: skip
+def camera_path(
+    motion: Motion,
+    model: BodyModel,
+    *,
+    width: int,
+    height: int,
+    fovy: float,
+    distance: float,
+    azimuth: float,
+    elevation: float,
+) -> list[Camera]:
     """Per-frame cameras: a tracking shot along the smoothed root path, or a fixed camera.
 
     The camera looks at the person from their right side, turned ``azimuth`` degrees toward
@@ -132,7 +149,9 @@ def camera_path(motion: Motion, model: BodyModel, *, width: int, height: int, fo
         centre = np.stack([_gaussian_smooth(root[:, i], 20.0) for i in range(3)], axis=1)
     centre[:, 2] = centre[:, 2] + 0.10  # look a little above the pelvis
     az, el = math.radians(azimuth), math.radians(elevation)
-    offset = distance * np.array([math.sin(az) * math.cos(el), -math.cos(az) * math.cos(el), math.sin(el)])
+    offset = distance * np.array(
+        [math.sin(az) * math.cos(el), -math.cos(az) * math.cos(el), math.sin(el)]
+    )
     return [Camera.look_at(c + offset, c, width=width, height=height, fovy=fovy) for c in centre]
 
 
@@ -195,8 +214,16 @@ def synthesise(
     mot = generate(model, motion, frames=frames, fps=fps)
     if azimuth is None:
         azimuth = CAMERA_AZIMUTH[motion]
-    cams = camera_path(mot, model, width=width, height=height, fovy=fovy, distance=distance,
-                       azimuth=azimuth, elevation=elevation)  # fmt: skip
+    cams = camera_path(
+        mot,
+        model,
+        width=width,
+        height=height,
+        fovy=fovy,
+        distance=distance,
+        azimuth=azimuth,
+        elevation=elevation,
+    )
     scene = scene_model(size, mot, seed)
     data = mujoco.MjData(scene)
     (out / "frames").mkdir(parents=True, exist_ok=True)
@@ -209,7 +236,9 @@ def synthesise(
             mujoco.mj_kinematics(scene, data)
             img = renderer.render(data, cam)
             if noise > 0:
-                img = np.clip(img + rng.normal(0, noise, img.shape), 0, 255).round().astype(np.uint8)
+                img = (
+                    np.clip(img + rng.normal(0, noise, img.shape), 0, 255).round().astype(np.uint8)
+                )
             write_image(out / "frames" / f"{i:06d}.png", img)
             if progress is not None:
                 progress(i + 1)

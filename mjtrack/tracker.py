@@ -81,6 +81,8 @@ class TrackOptions:
         "auto" (first frame, and after a jump in the residual), "always" or "never".
     jump : float
         A residual this many times its running level counts as a jump.
+    residual_floor : float
+        The running level is at least this, grey levels (a still scene has zero residual).
     maps : str
         "raycast" (mj_multiRay) or "render" (one OpenGL pass).
     cond_warn : float
@@ -110,6 +112,7 @@ class TrackOptions:
     huber: float = 1.345
     proximal_first: str = "auto"
     jump: float = 2.5
+    residual_floor: float = 2.0
     maps: str = "raycast"
     cond_warn: float = 1e4
     pose_prior: float = 2.0
@@ -224,8 +227,14 @@ class Tracker:
         Receives warning messages (one line each); by default they are dropped.
     """
 
-    def __init__(self, model: BodyModel, params: ParamSet, *, options: TrackOptions | None = None,
-                 warn: Callable[[str], None] | None = None):  # fmt: skip
+    def __init__(
+        self,
+        model: BodyModel,
+        params: ParamSet,
+        *,
+        options: TrackOptions | None = None,
+        warn: Callable[[str], None] | None = None,
+    ):
         self.model = model
         self.params = params
         self.options = options or TrackOptions()
@@ -269,8 +278,11 @@ class Tracker:
         """Median capsule radius of the tracked bodies' geoms, m (for the smoothing scale)."""
         m = self.model.model
         mask = np.isin(m.geom_bodyid, self.params.bodies) & self.model.body_geom_mask
-        radii = [m.geom_size[g, 0] for g in np.flatnonzero(mask)
-                 if m.geom_type[g] in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER)]  # fmt: skip
+        radii = [
+            m.geom_size[g, 0]
+            for g in np.flatnonzero(mask)
+            if m.geom_type[g] in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER)
+        ]
         return float(np.median(radii)) if radii else 0.05
 
     # ------------------------------------------------------------------ stage 2: maps
@@ -350,7 +362,9 @@ class Tracker:
         wsum = max(float(np.sum(p.eq_w * valid)), 1e-12)
         mean_loss = float(np.sum(p.eq_w * valid * loss) / wsum)
         prior = p.prior(vel)[0]
-        return _Eval(vel, mean_loss + prior, mean_loss, rho, val[:, 1:], valid, points, d, scale, wsum)
+        return _Eval(
+            vel, mean_loss + prior, mean_loss, rho, val[:, 1:], valid, points, d, scale, wsum
+        )
 
     def _solve_scale(self, p: _Problem, level: int, vel: np.ndarray, free) -> tuple[_Eval, int]:
         """Iterate at one scale from ``vel`` while the robust objective keeps falling (5.3)."""
@@ -370,6 +384,7 @@ class Tracker:
             if new.objective >= cur.objective:
                 break  # the step made it worse: keep the current estimate
             done = new.objective > cur.objective * (1 - o.tolerance)
+            new.rows, new.weights = A, w  # the last system solved, for the condition number
             cur = new
             if done or np.max(np.abs(step) / self.sigma) < 1e-4:
                 break
@@ -385,7 +400,9 @@ class Tracker:
         base = self._evaluate(p, 0, vel)
         scale = base.scale
         for i in params:
-            step = o.seed_step if self.params.angular[i] else o.seed_step * o.sigma_trans / o.sigma_rot
+            step = (
+                o.seed_step if self.params.angular[i] else o.seed_step * o.sigma_trans / o.sigma_rot
+            )
             best_v, best_obj = vel, base.objective
             for kk in range(-o.seed_range, o.seed_range + 1):
                 if kk == 0:
@@ -471,9 +488,18 @@ class Tracker:
             q_next = q_t.copy()
             mujoco.mj_integratePos(self.model.model, q_next, basis @ r, 1.0)
             self.model.clip_to_range(q_next)
-            log = FrameLog(frame if next_frame is None else next_frame, float("nan"), 0,
-                           float("inf"), "lost", (time.perf_counter() - t0) * 1e3, n, False,
-                           False, {s: v * 1e3 for s, v in stages.items()})  # fmt: skip
+            log = FrameLog(
+                frame if next_frame is None else next_frame,
+                float("nan"),
+                0,
+                float("inf"),
+                "lost",
+                (time.perf_counter() - t0) * 1e3,
+                n,
+                False,
+                False,
+                {s: v * 1e3 for s, v in stages.items()},
+            )
             return q_next, r, log
         # 3. image
         sigmas = self._sigmas(cam0, float(np.median(samples.depth)))
@@ -490,13 +516,33 @@ class Tracker:
         eq_w = equalising_weights(samples.groups) if o.equalize else np.ones(n)
         pose_dev = np.zeros(self.model.nv)
         pose_dev[self._pose_dofs] = q_t[self._pose_qadr]
-        prob = _Problem(q_t, basis, r, samples, templates, stacks1, cam1,
-                        (o.lam / self.sigma) ** 2, eq_w, self._pose_c, pose_dev)  # fmt: skip
-        proximal = o.proximal_first == "always" or (o.proximal_first == "auto" and prediction is None)
+        prob = _Problem(
+            q_t,
+            basis,
+            r,
+            samples,
+            templates,
+            stacks1,
+            cam1,
+            (o.lam / self.sigma) ** 2,
+            eq_w,
+            self._pose_c,
+            pose_dev,
+        )
+        proximal = o.proximal_first == "always" or (
+            o.proximal_first == "auto" and prediction is None
+        )
         cur, iters = self._solve(prob, proximal)
         residual = math.sqrt(cur.loss)
-        level = float(np.median(self._residual_level[-30:])) if self._residual_level else None
-        if o.proximal_first == "auto" and not proximal and level is not None and residual > o.jump * level:
+        level = None
+        if self._residual_level:  # the running residual level, at least the noise floor
+            level = max(float(np.median(self._residual_level[-30:])), o.residual_floor)
+        if (
+            o.proximal_first == "auto"
+            and not proximal
+            and level is not None
+            and residual > o.jump * level
+        ):
             alt, it2 = self._solve(prob, True)
             iters += it2
             if alt.objective < cur.objective:
@@ -508,8 +554,10 @@ class Tracker:
             if cond > o.cond_warn and not self._warned_cond:
                 top = np.argsort(-np.abs(weakest))[:3]
                 names = ", ".join(self.params.names[i] for i in top)
-                self.warn(f"frame {frame}: condition number {cond:.3g} > {o.cond_warn:g}: "
-                          f"parameters {names} are nearly redundant here")  # fmt: skip
+                self.warn(
+                    f"frame {frame}: condition number {cond:.3g} > {o.cond_warn:g}: "
+                    f"parameters {names} are nearly redundant here"
+                )
                 self._warned_cond = True
         t3 = time.perf_counter()
         stages["solve"] = t3 - t2
@@ -601,8 +649,9 @@ def track(
         raise ValueError(f"start frame {start} is not among the frames")
     i0 = frames.index(start)
     k = len(tracker.params)
-    placeholder = FrameLog(start, 0.0, 0, float("nan"), "ok", 0.0, 0, False, False,
-                           dict.fromkeys(STAGES, 0.0))  # fmt: skip
+    placeholder = FrameLog(
+        start, 0.0, 0, float("nan"), "ok", 0.0, 0, False, False, dict.fromkeys(STAGES, 0.0)
+    )
     poses = {start: q0.copy()}
     vels: dict[int, np.ndarray] = {}
     logs = {start: placeholder}
@@ -620,8 +669,9 @@ def track(
         img0 = load(run[0])
         for a, b in zip(run, run[1:], strict=False):
             img1 = load(b)
-            q, vel, log = tracker.step(a, q, (img0, img1), (camera_at(a), camera_at(b)), pred,
-                                       keys=(a, b), next_frame=b)  # fmt: skip
+            q, vel, log = tracker.step(
+                a, q, (img0, img1), (camera_at(a), camera_at(b)), pred, keys=(a, b), next_frame=b
+            )
             poses[b] = q
             # The series keeps velocities in forward time: a backward step's sign is changed.
             if b > a:

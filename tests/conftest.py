@@ -27,7 +27,9 @@ def synth_seq(tmp_path_factory):
             from mjtrack.synth import synthesise
 
             out = tmp_path_factory.mktemp(f"{motion}{frames}")
-            synthesise(out / "seq", motion=motion, frames=frames, width=size[0], height=size[1], **kw)
+            synthesise(
+                out / "seq", motion=motion, frames=frames, width=size[0], height=size[1], **kw
+            )
             cache[key] = out / "seq"
         return cache[key]
 

@@ -21,7 +21,9 @@ def test_every_mjcf_loads(path):
 
 def test_bundled_mjcf_is_the_generated_default():
     assert (MJCF / "human.xml").read_text() == body_xml(), "run: python tools/make_mjcf.py"
-    assert (MJCF / "scene.xml").read_text() == scene_xml("human.xml"), "run: python tools/make_mjcf.py"
+    assert (MJCF / "scene.xml").read_text() == scene_xml("human.xml"), (
+        "run: python tools/make_mjcf.py"
+    )
 
 
 def test_standing_pose_matches_the_dimensions(body_model):
@@ -49,7 +51,9 @@ def test_positive_flexion_moves_limbs_forward_and_sides_mirror(body_model):
             q = body_model.qpos_from_named({f"{side}_{joint}": 30.0}, degrees=True)
             p = body_model.kinematics(q).site_xpos[names.index(f"{side}_{site}")]
             assert p[0] > 0.1  # forward is +x
-    q = body_model.qpos_from_named({"left_hip_abduct": 20.0, "right_hip_abduct": 20.0}, degrees=True)
+    q = body_model.qpos_from_named(
+        {"left_hip_abduct": 20.0, "right_hip_abduct": 20.0}, degrees=True
+    )
     d = body_model.kinematics(q)
     left, right = (d.site_xpos[names.index(f"{s}_knee")] for s in ("left", "right"))
     np.testing.assert_allclose(left * [1, -1, 1], right, atol=1e-9)  # mirror images

@@ -1,6 +1,6 @@
 """Write the bundled models, mjcf/human.xml and mjcf/scene.xml, from the default body dimensions.
 
-    python tools/make_mjcf.py
+python tools/make_mjcf.py
 """
 
 from pathlib import Path

@@ -1,0 +1,71 @@
+"""Projection conventions, and that MuJoCo's rendered images follow them."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from mjtrack.camera import Camera
+from mjtrack.errors import MjtrackError
+
+
+def cam(**kw):
+    kw.setdefault("width", 320)
+    kw.setdefault("height", 240)
+    kw.setdefault("fovy", 45.0)
+    return Camera.look_at([0, -3, 1], [0, 0, 1], **kw)
+
+
+def test_axes_and_centre():
+    c = cam()
+    # Looking along +y from -y: image right is world +x, image down is world -z.
+    np.testing.assert_allclose(c.rotation, [[1, 0, 0], [0, 0, -1], [0, 1, 0]], atol=1e-12)
+    uv = c.project(np.array([[0, 0, 1.0], [0.1, 0, 1.0], [0, 0, 1.1]]))
+    np.testing.assert_allclose(uv[0], [159.5, 119.5])  # the principal point, pixel centres
+    assert uv[1, 0] > uv[0, 0] and uv[1, 1] == pytest.approx(uv[0, 1])  # right
+    assert uv[2, 1] < uv[0, 1]  # up in the world is up in the image (smaller row)
+    assert c.focal == pytest.approx(120 / np.tan(np.radians(22.5)))
+    assert c.fovy == pytest.approx(45.0)
+
+
+def test_back_projection_inverts_projection():
+    c = cam()
+    rng = np.random.default_rng(0)
+    p = rng.uniform([-0.5, -0.5, 0.2], [0.5, 0.5, 1.8], (50, 3))
+    uv = c.project(p)
+    z = c.to_camera(p)[:, 2]
+    np.testing.assert_allclose(c.back_project(uv, z), p, atol=1e-12)
+
+
+def test_behind_the_camera_is_nan():
+    assert np.isnan(cam().project(np.array([[0, -4, 1.0]]))).all()
+
+
+def test_bad_cameras_are_reported():
+    with pytest.raises(MjtrackError, match="fovy"):
+        Camera.look_at([0, 0, 0], [0, 1, 0], width=10, height=10, fovy=200)
+    with pytest.raises(MjtrackError, match="same point"):
+        Camera.look_at([0, 0, 0], [0, 0, 0], width=10, height=10, fovy=45)
+    with pytest.raises(MjtrackError, match="exactly one"):
+        Camera.look_at([0, 0, 0], [0, 1, 0], width=10, height=10)
+
+
+def test_rendered_image_follows_the_projection():
+    """A small sphere rendered by MuJoCo lands on the pixel that Camera.project gives."""
+    from mjtrack.render import SceneRenderer
+
+    xml = """<mujoco><visual><headlight ambient="1 1 1" diffuse="0 0 0"/></visual><worldbody>
+      <geom type="sphere" size="0.02" pos="0.35 0 1.25" rgba="1 0 0 1"/>
+      <geom type="sphere" size="0.02" pos="-0.2 0 0.8" rgba="0 1 0 1"/>
+      <camera name="c"/></worldbody></mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    c = cam()
+    with SceneRenderer(m, c.width, c.height) as r:
+        img = r.render(d, c).astype(int)
+    for pos, channel in (([0.35, 0, 1.25], 0), ([-0.2, 0, 0.8], 1)):
+        mask = (img[..., channel] > 150) & (img.sum(axis=2) - img[..., channel] < 100)
+        v, u = np.nonzero(mask)
+        assert len(u) > 5
+        expected = c.project(np.array([pos]))[0]
+        np.testing.assert_allclose([u.mean(), v.mean()], expected, atol=0.5)

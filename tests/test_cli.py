@@ -1,0 +1,122 @@
+"""The command line end to end on tiny synthetic sequences, and its errors."""
+
+import subprocess
+import sys
+
+import pytest
+
+from mjtrack.cli import main
+from mjtrack.result import RESULT_KEYS, SCHEMA_VERSION, load_npz
+
+
+def run_cli(capsys, *argv):
+    status = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def test_synth_run_eval_overlay(tmp_path, capsys):
+    seq = tmp_path / "seq"
+    status, out, _ = run_cli(
+        capsys, "synth", seq, "--motion", "walk", "--frames", 6, "--size", "160x120", "-q"
+    )
+    assert status == 0 and "wrote" in out
+    assert sorted(p.name for p in (seq / "frames").iterdir()) == [f"{i:06d}.png" for i in range(6)]
+    truth = load_npz(seq / "truth.npz", "truth")
+    assert truth["qpos"].shape == (6, 27)
+
+    status, out, _ = run_cli(capsys, "run", seq, "-o", tmp_path / "r.npz", "-q")
+    assert status == 0, out
+    r = load_npz(tmp_path / "r.npz", "result")
+    assert set(RESULT_KEYS) <= set(r)
+    assert int(r["schema"]) == SCHEMA_VERSION
+    assert r["qpos"].shape == (6, 27) and r["qvel"].shape == (6, 27)
+    assert list(r["param_names"]) == [
+        "root_forward",
+        "root_z",
+        "right_shoulder_flex",
+        "right_elbow",
+        "right_hip_flex",
+        "right_knee",
+    ]
+    assert "frames/s" in out and "stages" in out
+
+    status, out, _ = run_cli(capsys, "eval", tmp_path / "r.npz", seq / "truth.npz")
+    assert status == 0 and "joint RMSE" in out and "MPJPE" in out and "past 10" in out
+
+    status, out, _ = run_cli(capsys, "overlay", seq, "--frame", 0, "-o", tmp_path / "o.png")
+    assert status == 0
+    import cv2
+
+    img = cv2.imread(str(tmp_path / "o.png"))
+    assert img.shape == (120, 160, 3)
+    assert (img == 255).all(axis=2).sum() > 50  # the white outline
+
+
+def test_params_override_and_other_profiles(tmp_path, capsys, synth_seq):
+    seq = synth_seq("walk", frames=4, size=(160, 120))
+    out_file = tmp_path / "r.npz"
+    status, _, _ = run_cli(
+        capsys, "run", seq, "-o", out_file, "--params", "root_z,right_knee", "-q"
+    )
+    assert status == 0
+    assert list(load_npz(out_file, "result")["param_names"]) == ["root_z", "right_knee"]
+
+
+def test_demo_writes_its_outputs(tmp_path, capsys):
+    status, out, _ = run_cli(capsys, "demo", "--out", tmp_path / "demo", "--frames", 8, "-q")
+    assert status == 0, out
+    assert "joint RMSE" in out and "frames/s" in out
+    for name in ("result.npz", "overlay_sheet.png", "seq/sequence.toml", "seq/truth.npz"):
+        assert (tmp_path / "demo" / name).exists()
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["run", "{tmp}/nope"], "no such sequence folder"),
+        (["run", "{seq}", "--params", "stairz"], "did you mean 'stairs'"),
+        (
+            ["run", "{seq}", "--params", "right_kne"],
+            "unknown profile or joint 'right_kne'; did you mean 'right_knee'",
+        ),
+        (["run", "{seq}", "--start", "99"], "--start 99: not a frame"),
+        (["synth", "{tmp}/x", "--motion", "dance"], "unknown motion 'dance'"),
+        (["eval", "{tmp}/missing.npz", "{seq}/truth.npz"], "missing.npz: no such file"),
+        (["eval", "{seq}/truth.npz", "{seq}/truth.npz"], "truth file, expected a result file"),
+        (["synth", "{tmp}/x", "--size", "320by240"], "WIDTHxHEIGHT"),
+    ],
+)
+def test_errors_are_one_line_with_status_2(tmp_path, capsys, synth_seq, argv, message):
+    seq = synth_seq("walk", frames=4, size=(160, 120))
+    try:
+        status = main([a.format(tmp=tmp_path, seq=seq) for a in argv])
+    except SystemExit as exc:  # argparse's own errors exit from inside
+        status = exc.code
+    _, err = capsys.readouterr()
+    assert status == 2
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    assert message in err
+    assert "Traceback" not in err
+
+
+def test_console_script_is_installed(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "mjtrack.cli", "--version"], capture_output=True, text=True
+    )
+    assert out.returncode == 0 and out.stdout.startswith("mjtrack ")
+    import shutil
+
+    assert shutil.which("mjtrack"), "pip install -e . registers the mjtrack command"
+
+
+def test_no_half_written_result_when_tracking_fails(tmp_path, capsys, synth_seq):
+    import shutil
+
+    seq = tmp_path / "seq"
+    shutil.copytree(synth_seq("walk", frames=4, size=(160, 120)), seq)
+    (seq / "frames" / "000002.png").write_bytes(b"not a png")
+    status, _, err = run_cli(capsys, "run", seq, "-q")
+    assert status == 2 and "000002.png: cannot read the image" in err
+    assert not (seq / "result.npz").exists()
+    assert not [p for p in seq.iterdir() if p.name.startswith(".result")]

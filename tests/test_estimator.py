@@ -1,0 +1,151 @@
+"""The estimator on two frames: a known motion is recovered, each part of Sections 2 to 5."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from mjtrack.body import BodySize
+from mjtrack.camera import Camera
+from mjtrack.images import to_gray
+from mjtrack.motions import Motion
+from mjtrack.params import resolve
+from mjtrack.tracker import Tracker, TrackOptions
+
+
+@pytest.fixture(scope="module")
+def scene():
+    from mjtrack.render import SceneRenderer
+    from mjtrack.synth import scene_model
+
+    m = scene_model(
+        BodySize.from_height(), Motion("walk", np.zeros((1, 1)), "fixed", {}, "walk"), seed=0
+    )
+    cam = Camera.look_at([1.2, -2.6, 1.2], [0, 0, 0.95], width=320, height=240, fovy=45)
+    r = SceneRenderer(m, cam.width, cam.height, shadows=False)
+    d = mujoco.MjData(m)
+
+    def render(q):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        return to_gray(r.render(d, cam))
+
+    yield render, cam
+    r.close()
+
+
+MOTION = {
+    "root_forward": 0.012,
+    "root_z": -0.004,
+    "right_shoulder_flex": 0.04,
+    "right_elbow": 0.05,
+    "right_hip_flex": 0.035,
+    "right_knee": -0.05,
+}
+
+
+def two_frames(body_model, scene, pset, velocity):
+    render, cam = scene
+    q0 = body_model.qpos_from_named(
+        {
+            "root_z": 0.9,
+            "right_hip_flex": 15,
+            "right_knee": 30,
+            "right_elbow": 25,
+            "left_hip_flex": -10,
+        },
+        degrees=True,
+    )
+    v = np.array([velocity.get(n, 0.0) for n in pset.names])
+    q1 = q0.copy()
+    mujoco.mj_integratePos(body_model.model, q1, pset.basis(body_model, q0) @ v, 1.0)
+    return q0, q1, v, render(q0), render(q1), cam
+
+
+@pytest.mark.parametrize("predict", [False, True])
+def test_known_motion_is_recovered_from_two_frames(body_model, scene, predict):
+    pset = resolve(body_model, "walk", side="right")
+    q0, q1, v, img0, img1, cam = two_frames(body_model, scene, pset, MOTION)
+    tracker = Tracker(body_model, pset)
+    pred = v * 0.7 if predict else None  # a prediction that is off by 30%
+    q_est, v_est, log = tracker.step(0, q0, (img0, img1), (cam, cam), pred, keys=(0, 1))
+    err = v_est - v
+    ang = pset.angular
+    assert np.degrees(np.abs(err[ang])).max() < 0.3, dict(
+        zip(pset.names, np.degrees(err), strict=True)
+    )
+    assert np.abs(err[~ang]).max() < 2e-3  # m
+    assert log.status == "ok" and log.iterations >= 2 and log.residual < 5
+
+
+def test_no_motion_gives_no_motion(body_model, scene):
+    pset = resolve(body_model, "walk", side="right")
+    q0, _, _, img0, _, cam = two_frames(body_model, scene, pset, {})
+    _, v_est, _ = Tracker(body_model, pset).step(0, q0, (img0, img0), (cam, cam), None, keys=(0, 0))
+    np.testing.assert_allclose(v_est, 0, atol=1e-4)
+
+
+def test_iterating_and_coarse_to_fine_beat_one_step(body_model, scene):
+    """One Gauss-Newton step (the paper without 5.3) recovers a large motion worse."""
+    pset = resolve(body_model, "walk", side="right")
+    big = {k: 2 * x for k, x in MOTION.items()}
+    q0, _, v, img0, img1, cam = two_frames(body_model, scene, pset, big)
+    errs = {}
+    for name, opts in {"iterate": {}, "one step": {"iterate": False, "levels": 1}}.items():
+        t = Tracker(body_model, pset, options=TrackOptions(**opts))
+        _, v_est, _ = t.step(0, q0, (img0, img1), (cam, cam), None, keys=(0, 1))
+        errs[name] = np.abs(np.degrees(v_est - v)[pset.angular]).max()
+    assert errs["iterate"] < 1.0, errs
+    assert errs["one step"] > 2 * errs["iterate"]
+
+
+def test_condition_number_flags_parameters_the_image_does_not_constrain(body_model, scene):
+    """A joint whose part gives no pixels makes the system singular: the log and a warning say so."""
+    walk = resolve(body_model, "walk", side="right")
+    q0, _, _, img0, img1, cam = two_frames(body_model, scene, walk, MOTION)
+    _, _, log_ok = Tracker(body_model, walk).step(
+        0, q0, (img0, img1), (cam, cam), None, keys=(0, 1)
+    )
+    assert log_ok.cond < 1e3
+    hidden = resolve(
+        body_model, ["root_z", "right_hip_flex", "left_elbow"], bodies=["pelvis", "right_thigh"]
+    )
+    warnings = []
+    t = Tracker(
+        body_model, hidden, options=TrackOptions(lam=0.0, pose_prior=0.0), warn=warnings.append
+    )
+    _, v, log = t.step(0, q0, (img0, img1), (cam, cam), None, keys=(0, 1))
+    assert log.cond > 1e6
+    assert len(warnings) == 1 and "left_elbow" in warnings[0]
+    assert v[2] == pytest.approx(0.0, abs=1e-9)  # with no support the joint does not move
+
+
+def test_equalised_constraints_weigh_parts_equally():
+    from mjtrack.solve import equalising_weights
+
+    groups = np.array([1] * 90 + [2] * 10)
+    w = equalising_weights(groups)
+    assert w[:90].sum() == pytest.approx(w[90:].sum())
+    assert w.mean() == pytest.approx(1.0)
+
+
+def test_huber_weights_downweight_outliers():
+    from mjtrack.solve import huber_weights, robust_scale
+
+    r = np.concatenate([np.random.default_rng(0).normal(0, 2, 1000), [80.0, -90.0]])
+    s = robust_scale(r)
+    assert s == pytest.approx(2, rel=0.15)
+    w = huber_weights(r, s)
+    assert w[:1000].mean() > 0.9 and w[-2:].max() < 0.05
+
+
+def test_prior_pulls_unsupported_parameters_to_the_prediction():
+    from mjtrack.solve import solve_step
+
+    A = np.zeros((50, 2))
+    A[:, 0] = 1.0  # the second parameter has no rows at all
+    rho = -np.ones(50) * 0.5
+    c = np.array([0.0, 1.0])
+    offset = np.array([0.0, 0.3])  # the estimate is 0.3 past the prediction
+    s = solve_step(A, rho, np.ones(50), np.diag(c), c * offset)
+    assert s[0] == pytest.approx(0.5)
+    assert s[1] == pytest.approx(-0.3)

@@ -1,0 +1,86 @@
+"""Region and depth maps: ray casting, the one-pass render, and separate renders agree."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from mjtrack.camera import Camera
+from mjtrack.maps import RaycastMaps, RenderMaps
+
+
+@pytest.fixture(scope="module")
+def posed(body_model):
+    q = body_model.qpos_from_named(
+        {
+            "right_hip_flex": 30,
+            "right_knee": 50,
+            "left_shoulder_flex": -25,
+            "right_elbow": 70,
+            "root_yaw": 20,
+            "waist_twist": 10,
+        },
+        degrees=True,
+    )
+    d = body_model.kinematics(q, mujoco.MjData(body_model.model))
+    c = Camera.look_at([0.6, -2.8, 1.1], [0, 0, 0.9], width=320, height=240, fovy=45)
+    return d, c
+
+
+def test_raycast_maps_agree_with_the_one_pass_render(body_model, posed):
+    d, c = posed
+    a = RaycastMaps(body_model)(d, c)
+    r = RenderMaps(body_model, c.width, c.height)
+    b = r(d, c)
+    r.close()
+    assert (a.body >= 0).sum() > 2000
+    assert np.mean(a.body == b.body) > 0.999  # pixels on part borders may differ
+    same = (a.body == b.body) & (a.body >= 0)
+    # OpenGL draws capsules as facetted meshes; rays meet the exact surface: mm apart.
+    diff = np.abs(a.depth[same] - b.depth[same])
+    assert np.median(diff) < 2e-3 and diff.max() < 1.5e-2  # m
+    assert np.isinf(a.depth[a.body < 0]).all() and np.isinf(b.depth[b.body < 0]).all()
+
+
+def test_one_pass_maps_equal_separate_segmentation_and_depth_renders(body_model, posed):
+    """MuJoCo's own Renderer, one pass for segmentation and one for depth, gives the same maps."""
+    from mjtrack.maps import set_mujoco_camera
+
+    d, c = posed
+    m = body_model.model
+    ours = RenderMaps(body_model, c.width, c.height)(d, c)
+    set_mujoco_camera(m, d, body_model.cam_id, c)
+    opt = mujoco.MjvOption()
+    opt.geomgroup[:] = 0
+    opt.geomgroup[1] = 1
+    with mujoco.Renderer(m, c.height, c.width) as r:
+        r.enable_segmentation_rendering()
+        r.update_scene(d, camera=body_model.cam_id, scene_option=opt)
+        seg = r.render()
+        r.disable_segmentation_rendering()
+        r.enable_depth_rendering()
+        r.update_scene(d, camera=body_model.cam_id, scene_option=opt)
+        depth = r.render()
+    body = np.where(
+        seg[..., 1] == mujoco.mjtObj.mjOBJ_GEOM, m.geom_bodyid[np.maximum(seg[..., 0], 0)], -1
+    )
+    assert np.mean(body == ours.body) > 0.9999
+    fg = ours.body >= 0
+    np.testing.assert_allclose(depth[fg], ours.depth[fg], rtol=1e-4)
+
+
+def test_depth_back_projects_onto_the_surface(body_model, posed):
+    d, c = posed
+    maps = RaycastMaps(body_model)(d, c)
+    v, u = np.nonzero(maps.body >= 0)
+    pts = c.back_project(np.stack([u, v], 1).astype(float), maps.depth[v, u].astype(float))
+    # Each point lies on (within numerical noise of) a geom of its body: check with mj_geomDistance
+    # cheaply by re-casting a ray from slightly in front of the point.
+    m = body_model.model
+    for i in range(0, len(u), 97):
+        direction = pts[i] - c.position
+        direction /= np.linalg.norm(direction)
+        geomid = np.zeros(1, np.int32)
+        start = pts[i] - 0.01 * direction
+        dist = mujoco.mj_ray(m, d, start, direction, None, 1, -1, geomid)
+        assert dist == pytest.approx(0.01, abs=1e-4)
+        assert m.geom_bodyid[geomid[0]] == maps.body[v[i], u[i]]

@@ -1,0 +1,64 @@
+"""End to end: short synthetic sequences tracked against their ground truth, within bounds."""
+
+import numpy as np
+import pytest
+
+from mjtrack.evaluate import evaluate
+from mjtrack.result import load_npz
+from mjtrack.run import run_sequence
+from mjtrack.sequence import Sequence
+
+
+def track(seq_dir, **kw):
+    seq = Sequence(seq_dir)
+    res = run_sequence(seq, **kw)
+    return seq, res, evaluate(seq.model, res.arrays, load_npz(seq.truth_path(), "truth"))
+
+
+@pytest.mark.parametrize("motion", ["walk", "stairs", "chair", "corner"])
+def test_paper_profiles_track_their_motion(synth_seq, motion):
+    seq, res, ev = track(synth_seq(motion, frames=30))
+    assert (
+        res.params.name == seq.track_settings["params"] == (motion if motion != "walk" else "walk")
+    )
+    assert ev.frames == 30
+    assert ev.joint_rmse < 2.0, ev.summary()
+    assert ev.root_error < 20.0, ev.summary()
+    assert ev.mpjpe < 20.0, ev.summary()
+    assert not ev.past_bound
+    assert (res.arrays["status"] == "ok").all()
+
+
+def test_side_profile_tracks_walking(synth_seq):
+    _, res, ev = track(synth_seq("walk", frames=30), params="side")
+    assert len(res.params) == 18
+    assert ev.joint_rmse < 3.0, ev.summary()
+    assert ev.mpjpe < 25.0, ev.summary()
+
+
+def test_backward_and_both_directions_join_into_one_series(synth_seq):
+    seq_dir = synth_seq("walk", frames=30)
+    truth = load_npz(seq_dir / "truth.npz", "truth")
+    import tomllib
+
+    # Start in the middle, from the true pose there: track back to 0 and forward to the end.
+    seq = Sequence(seq_dir)
+    seq.start = 15
+    seq.q0 = truth["qpos"][15].copy()
+    res = run_sequence(seq, direction="both")
+    a = res.arrays
+    np.testing.assert_array_equal(a["frames"], np.arange(30))
+    ev = evaluate(seq.model, a, truth)
+    assert ev.joint_rmse < 2.0, ev.summary()
+    assert a["status"][15] == "ok" and a["iterations"][15] == 0  # the start frame
+    # Velocities are in forward time on both halves: q[t+1] - q[t] = qvel[t] / fps.
+    dq = np.diff(a["qpos"], axis=0)
+    np.testing.assert_allclose(dq, a["qvel"][:-1] / a["fps"], atol=1e-9)
+    assert tomllib.loads(str(a["settings"]))["track"]["direction"] == "both"
+
+
+def test_tracking_is_deterministic(synth_seq):
+    seq_dir = synth_seq("walk", frames=8)
+    a = run_sequence(Sequence(seq_dir)).arrays
+    b = run_sequence(Sequence(seq_dir)).arrays
+    np.testing.assert_array_equal(a["qpos"], b["qpos"])
