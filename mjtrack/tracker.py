@@ -90,6 +90,14 @@ class TrackOptions:
     pose_prior, pose_sigma : float
         A prior toward the neutral pose on the rotations a side view sees least (abduction,
         twist, lateral bend, root pitch and roll): lambda in grey levels and sigma in rad.
+    anchor : float
+        Weight of the rows that compare with the start frame's appearance of the body (the
+        anchor, see :meth:`Tracker.set_reference`) against the frame-to-frame rows; 0 for the
+        paper's frame-to-frame tracking alone.
+    anchor_samples : int
+        Anchor rows per frame (at most).
+    anchor_depth_tol : float
+        An anchor point counts as seen when its depth is within this of the depth map, m.
     seed_step, seed_range : float, int
         The grid tried for each distal link's velocity when the start is poor: ``seed_range``
         steps of ``seed_step`` rad per frame either side of the estimate.
@@ -117,6 +125,9 @@ class TrackOptions:
     cond_warn: float = 1e4
     pose_prior: float = 2.0
     pose_sigma: float = 0.3
+    anchor: float = 1.0
+    anchor_samples: int = 1000
+    anchor_depth_tol: float = 0.02
     seed_step: float = 0.06
     seed_range: int = 5
     seed: int = 0
@@ -164,11 +175,27 @@ class FrameLog:
 
 @dataclasses.dataclass
 class _Samples:
-    uv: np.ndarray  # (N, 2) pixel positions in frame t
+    uv: np.ndarray  # (N, 2) pixel positions in the image the templates come from
     bodies: np.ndarray  # (N,) body ids
     local: np.ndarray  # (N, 3) positions in their body frames
     groups: np.ndarray  # (N,) equalisation groups
     depth: np.ndarray  # (N,) camera depth in frame t, m
+    kind: np.ndarray  # (N,) 0: template from frame t, 1: from the start frame (the anchor)
+
+    def __len__(self) -> int:
+        return len(self.bodies)
+
+    def subset(self, idx) -> _Samples:
+        return _Samples(*(getattr(self, f.name)[idx] for f in dataclasses.fields(self)))
+
+    @staticmethod
+    def join(a: _Samples, b: _Samples) -> _Samples:
+        return _Samples(
+            *(
+                np.concatenate([getattr(a, f.name), getattr(b, f.name)])
+                for f in dataclasses.fields(a)
+            )
+        )
 
 
 @dataclasses.dataclass
@@ -203,13 +230,13 @@ class _Eval:
 
     vel: np.ndarray
     objective: float
-    loss: float  # robust mean squared brightness difference, grey levels^2
+    loss: float  # robust mean squared difference of the frame-to-frame rows, grey levels^2
     rho: np.ndarray
     grad: np.ndarray
     valid: np.ndarray
     points: np.ndarray
     mjdata: mujoco.MjData
-    scale: float
+    scale: np.ndarray  # robust scale per row
     wsum: float
     rows: np.ndarray | None = None
     weights: np.ndarray | None = None
@@ -252,6 +279,7 @@ class Tracker:
         self._radius = self._limb_radius()
         self._pose_dofs, self._pose_qadr, self._pose_c = self._pose_prior()
         self._stack_cache: dict = {}
+        self._ref = None
         self._residual_level: list[float] = []
         self._warned_cond = False
 
@@ -286,12 +314,15 @@ class Tracker:
         return float(np.median(radii)) if radii else 0.05
 
     # ------------------------------------------------------------------ stage 2: maps
-    def _sample(self, data: mujoco.MjData, camera: Camera, frame: int) -> _Samples:
+    def _maps_at(self, data: mujoco.MjData, camera: Camera):
         if self._maps is None:
             from .maps import RenderMaps
 
             self._maps = RenderMaps(self.model, camera.width, camera.height)
-        maps = self._maps(data, camera)
+        return self._maps(data, camera)
+
+    def _pick(self, maps, data: mujoco.MjData, camera: Camera, n: int | None, rng_key) -> _Samples:
+        """Up to ``n`` interior pixels of the tracked bodies, with their points on the bodies."""
         body = maps.body
         inside = np.isin(body, self.params.bodies)
         # Interior pixels only: a pixel whose 4-neighbours show the same body.
@@ -303,17 +334,59 @@ class Tracker:
         interior[[0, -1], :] = False
         interior[:, [0, -1]] = False
         v, u = np.nonzero(interior)
-        n = self.options.samples
-        if len(u) > n:
-            rng = np.random.default_rng([self.options.seed, frame])
+        if n is not None and len(u) > n:
+            rng = np.random.default_rng([self.options.seed, *rng_key])
             keep = np.sort(rng.choice(len(u), n, replace=False))
             u, v = u[keep], v[keep]
         uv = np.stack([u, v], axis=1).astype(float)
         bodies = body[v, u].astype(int)
-        points = camera.back_project(uv, maps.depth[v, u].astype(float))
+        depth = maps.depth[v, u].astype(float)
+        points = camera.back_project(uv, depth)
         xmat = data.xmat[bodies].reshape(-1, 3, 3)
         local = np.einsum("nji,nj->ni", xmat, points - data.xpos[bodies])
-        return _Samples(uv, bodies, local, bodies, maps.depth[v, u].astype(float))
+        return _Samples(uv, bodies, local, bodies, depth, np.zeros(len(u), np.int8))
+
+    def set_reference(self, image: np.ndarray, q: np.ndarray, camera: Camera) -> None:
+        """Remember the start frame's appearance of the body surface (the anchor).
+
+        Each frame then also compares the next image with the start frame's brightness of the
+        surface points it sees, which ties the model back to the image in absolute terms so that
+        frame-to-frame errors do not accumulate (the drift of the paper's Section 7).
+        """
+        if self.options.anchor <= 0:
+            self._ref = None
+            return
+        d = self.model.kinematics(q, mujoco.MjData(self.model.model))
+        ref = self._pick(self._maps_at(d, camera), d, camera, None, (0,))
+        ref.kind[:] = 1
+        ref.groups = ref.bodies + 1_000_000
+        self._ref = ref
+        self._ref_image = image
+        for ck in [k for k in self._stack_cache if k[0] == "ref"]:
+            del self._stack_cache[ck]
+
+    def _visible_anchors(self, maps, data: mujoco.MjData, camera: Camera, frame: int):
+        """The anchor points that frame t shows (not hidden, not turned away)."""
+        ref = self._ref
+        xmat = data.xmat[ref.bodies].reshape(-1, 3, 3)
+        world = data.xpos[ref.bodies] + np.einsum("nij,nj->ni", xmat, ref.local)
+        uv = camera.project(world)
+        z = camera.to_camera(world)[:, 2]
+        ok = np.isfinite(uv).all(axis=1)
+        iu = np.clip(np.round(np.nan_to_num(uv[:, 0])).astype(int), 0, camera.width - 1)
+        iv = np.clip(np.round(np.nan_to_num(uv[:, 1])).astype(int), 0, camera.height - 1)
+        ok &= (uv[:, 0] >= 0) & (uv[:, 0] <= camera.width - 1)
+        ok &= (uv[:, 1] >= 0) & (uv[:, 1] <= camera.height - 1)
+        ok &= maps.body[iv, iu] == ref.bodies
+        ok &= np.abs(maps.depth[iv, iu] - z) < self.options.anchor_depth_tol
+        idx = np.flatnonzero(ok)
+        n = self.options.anchor_samples
+        if len(idx) > n:
+            rng = np.random.default_rng([self.options.seed, frame, 1])
+            idx = np.sort(rng.choice(idx, n, replace=False))
+        out = ref.subset(idx)
+        out.depth = z[idx]
+        return out
 
     # ------------------------------------------------------------------ stage 3: image
     def _sigmas(self, camera: Camera, depth: float) -> list[float]:
@@ -334,6 +407,7 @@ class Tracker:
         return self._stack_cache[ck]
 
     def _retire_frames(self, keep: set) -> None:
+        keep = keep | {"ref"}
         for ck in [k for k in self._stack_cache if k[0] not in keep]:
             del self._stack_cache[ck]
 
@@ -354,16 +428,23 @@ class Tracker:
         uv1 = p.cam1.project(points)
         val, valid = bilinear(p.stacks1[level], uv1)
         rho = val[:, 0] - p.templates[level]
-        if scale is None:
-            scale = robust_scale(rho[valid])
+        if scale is None:  # a robust scale for each kind of row (frame t, anchor)
+            kind = p.samples.kind
+            scale = np.empty(len(rho))
+            for k_ in (0, 1):
+                sel = kind == k_
+                if sel.any():
+                    scale[sel] = robust_scale(rho[sel & valid])
         c = self.options.huber * scale
         a = np.abs(rho)
-        loss = np.where(a <= c, rho**2, 2 * c * a - c * c) if c > 0 else rho**2
+        loss = np.where(a <= c, rho**2, 2 * c * a - c * c) if self.options.huber > 0 else rho**2
         wsum = max(float(np.sum(p.eq_w * valid)), 1e-12)
         mean_loss = float(np.sum(p.eq_w * valid * loss) / wsum)
+        fw = p.eq_w * valid * (p.samples.kind == 0)
+        frame_loss = float(np.sum(fw * loss) / max(float(fw.sum()), 1e-12))
         prior = p.prior(vel)[0]
         return _Eval(
-            vel, mean_loss + prior, mean_loss, rho, val[:, 1:], valid, points, d, scale, wsum
+            vel, mean_loss + prior, frame_loss, rho, val[:, 1:], valid, points, d, scale, wsum
         )
 
     def _solve_scale(self, p: _Problem, level: int, vel: np.ndarray, free) -> tuple[_Eval, int]:
@@ -480,10 +561,14 @@ class Tracker:
         r = np.zeros(k) if prediction is None or not o.predict else np.asarray(prediction, float)
         cam0, cam1 = cameras
         # 2. maps
-        samples = self._sample(d, cam0, frame)
+        maps = self._maps_at(d, cam0)
+        samples = self._pick(maps, d, cam0, o.samples, (frame,))
+        anchors = None
+        if getattr(self, "_ref", None) is not None:
+            anchors = self._visible_anchors(maps, d, cam0, frame)
         t1 = time.perf_counter()
         stages["maps"] = t1 - t0
-        n = len(samples.uv)
+        n = len(samples)
         if n < max(3 * k, 20):
             q_next = q_t.copy()
             mujoco.mj_integratePos(self.model.model, q_next, basis @ r, 1.0)
@@ -510,10 +595,18 @@ class Tracker:
         iu = samples.uv[:, 0].astype(int)
         iv = samples.uv[:, 1].astype(int)
         templates = [s0[iv, iu, 0] for s0 in stacks0]
+        if anchors is not None and len(anchors):
+            au = anchors.uv[:, 0].astype(int)
+            av = anchors.uv[:, 1].astype(int)
+            ref = [self._stack("ref", self._ref_image, s)[av, au, 0] for s in sigmas]
+            templates = [np.concatenate([t, r]) for t, r in zip(templates, ref, strict=True)]
+            samples = _Samples.join(samples, anchors)
+            n = len(samples)
         t2 = time.perf_counter()
         stages["image"] = t2 - t1
         # 4. solve
         eq_w = equalising_weights(samples.groups) if o.equalize else np.ones(n)
+        eq_w = eq_w * np.where(samples.kind == 1, o.anchor, 1.0)
         pose_dev = np.zeros(self.model.nv)
         pose_dev[self._pose_dofs] = q_t[self._pose_qadr]
         prob = _Problem(
@@ -667,6 +760,7 @@ def track(
         pred = None
         tracker._residual_level = []
         img0 = load(run[0])
+        tracker.set_reference(img0, q0, camera_at(run[0]))
         for a, b in zip(run, run[1:], strict=False):
             img1 = load(b)
             q, vel, log = tracker.step(
