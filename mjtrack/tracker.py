@@ -125,7 +125,7 @@ class TrackOptions:
     cond_warn: float = 1e4
     pose_prior: float = 2.0
     pose_sigma: float = 0.3
-    anchor: float = 1.0
+    anchor: float = 0.0
     anchor_samples: int = 1000
     anchor_depth_tol: float = 0.02
     seed_step: float = 0.06
