@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from .errors import MjtrackError
-from .model import BodyModel
+from .model import HINGE, BodyModel
 
 #: A frame counts as past the bound when an estimated joint is off by more than this, degrees.
 LOST_DEGREES = 10.0
@@ -112,7 +112,7 @@ def evaluate(model: BodyModel, result: dict, truth: dict) -> Evaluation:
     moving = {
         n
         for j, n in enumerate(model.joint_names)
-        if np.ptp(qt[:, m.jnt_qposadr[j]]) > (math.radians(0.5) if m.jnt_type[j] == 3 else 1e-3)
+        if np.ptp(qt[:, m.jnt_qposadr[j]]) > (math.radians(0.5) if m.jnt_type[j] == HINGE else 1e-3)
     }
     keep = [
         i

@@ -14,6 +14,15 @@ from .errors import MjtrackError, unknown_name
 
 #: The group that holds the body's own geoms (the scene's props are in other groups).
 BODY_GROUP = 1
+#: Joint types as plain ints (numpy's ints do not compare with MuJoCo's enums in a tuple).
+FREE, BALL, SLIDE, HINGE = (
+    int(mujoco.mjtJoint.mjJNT_FREE),
+    int(mujoco.mjtJoint.mjJNT_BALL),
+    int(mujoco.mjtJoint.mjJNT_SLIDE),
+    int(mujoco.mjtJoint.mjJNT_HINGE),
+)
+#: Number of dofs of each joint type.
+JOINT_DOFS = {FREE: 6, BALL: 3, SLIDE: 1, HINGE: 1}
 
 
 class BodyModel:
@@ -55,7 +64,7 @@ class BodyModel:
         self.joint_names = tuple(m.joint(j).name for j in range(m.njnt))
         dof_names = []
         for j in range(m.njnt):
-            n = {0: 6, 1: 3}.get(int(m.jnt_type[j]), 1)
+            n = JOINT_DOFS[int(m.jnt_type[j])]
             name = self.joint_names[j]
             dof_names += [name] if n == 1 else [f"{name}_{k}" for k in range(n)]
         self.dof_names = tuple(dof_names)
@@ -108,7 +117,7 @@ class BodyModel:
         dofs = []
         for name in joints:
             j = self.joint_id(name, where=where)
-            n = {0: 6, 1: 3}.get(int(m.jnt_type[j]), 1)
+            n = JOINT_DOFS[int(m.jnt_type[j])]
             dofs += range(m.jnt_dofadr[j], m.jnt_dofadr[j] + n)
         return np.array(sorted(set(dofs)), int)
 
@@ -118,19 +127,15 @@ class BodyModel:
         out = np.ones(m.nv, bool)
         for j in range(m.njnt):
             t, a = int(m.jnt_type[j]), m.jnt_dofadr[j]
-            if t == mujoco.mjtJoint.mjJNT_SLIDE:
+            if t == SLIDE:
                 out[a] = False
-            elif t == mujoco.mjtJoint.mjJNT_FREE:
+            elif t == FREE:
                 out[a : a + 3] = False
         return out
 
     def hinge_joints(self) -> tuple[str, ...]:
         m = self.model
-        return tuple(
-            n
-            for j, n in enumerate(self.joint_names)
-            if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
-        )
+        return tuple(n for j, n in enumerate(self.joint_names) if m.jnt_type[j] == HINGE)
 
     # ----------------------------------------------------------------- poses
     def qpos_from_named(
@@ -148,12 +153,12 @@ class BodyModel:
         for name, value in values.items():
             j = self.joint_id(name, where=where)
             t = int(m.jnt_type[j])
-            if t not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            if t not in (HINGE, SLIDE):
                 raise MjtrackError(f"{where or 'pose'}: joint {name!r} is not a hinge or slide")
             v = float(value)
             if not math.isfinite(v):
                 raise MjtrackError(f"{where or 'pose'}: joint {name!r} has a non-finite value")
-            if degrees and t == mujoco.mjtJoint.mjJNT_HINGE:
+            if degrees and t == HINGE:
                 v = math.radians(v)
             qpos[m.jnt_qposadr[j]] = v
         return qpos
@@ -164,9 +169,9 @@ class BodyModel:
         out = {}
         for j, name in enumerate(self.joint_names):
             t = int(m.jnt_type[j])
-            if t in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            if t in (HINGE, SLIDE):
                 v = float(qpos[m.jnt_qposadr[j]])
-                if degrees and t == mujoco.mjtJoint.mjJNT_HINGE:
+                if degrees and t == HINGE:
                     v = math.degrees(v)
                 out[name] = v
         return out
@@ -176,7 +181,7 @@ class BodyModel:
         m = self.model
         bad = []
         for j, name in enumerate(self.joint_names):
-            if m.jnt_limited[j] and m.jnt_type[j] in (2, 3):
+            if m.jnt_limited[j] and m.jnt_type[j] in (SLIDE, HINGE):
                 v = qpos[m.jnt_qposadr[j]]
                 lo, hi = m.jnt_range[j]
                 if not (lo - tol <= v <= hi + tol):
@@ -188,7 +193,7 @@ class BodyModel:
         m = self.model
         hit = False
         for j in np.flatnonzero(m.jnt_limited):
-            if m.jnt_type[j] in (2, 3):
+            if m.jnt_type[j] in (SLIDE, HINGE):
                 a = m.jnt_qposadr[j]
                 lo, hi = m.jnt_range[j]
                 v = qpos[a]

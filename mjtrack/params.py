@@ -87,6 +87,8 @@ class ParamSet:
         True for parameters frozen in the first pass of a proximal-first solve.
     angular : (k,) ndarray of bool
         True for rotations (rad), False for translations (m).
+    side : str
+        The camera-side limbs ("left" or "right").
     """
 
     name: str
@@ -94,6 +96,7 @@ class ParamSet:
     bodies: np.ndarray
     distal: np.ndarray
     angular: np.ndarray
+    side: str  # the camera-side limbs
     _dofs: tuple[int, ...]  # the dof of each parameter, -1 for root_forward
 
     def __len__(self) -> int:
@@ -210,6 +213,7 @@ def resolve(
         bodies=np.asarray(body_ids, int),
         distal=np.array(distal, bool),
         angular=np.array(angular, bool),
+        side=side,
         _dofs=tuple(dofs),
     )
 

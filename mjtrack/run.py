@@ -80,7 +80,7 @@ def run_sequence(
         where="--params" if params is not None else f"{where} params",
     )
     opts = seq.track_options(**(options or {}))
-    tracker = Tracker(seq.model, pset, options=opts, warn=warn)
+    tracker = Tracker(seq.model, pset, options=opts, warn=warn, fps=seq.fps)
     frames = seq.frames if frames is None else frames
     tr = track(
         tracker,

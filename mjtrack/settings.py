@@ -120,6 +120,8 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "cond_warn": _number(1, math.inf),
         "pose_prior": _number(0, 1e6),
         "pose_sigma": _number(0, 10, lo_open=True),
+        "symmetry": _number(0, 1e6),
+        "symmetry_sigma": _number(0, 10, lo_open=True),
         "anchor": _number(0, 1e3),
         "anchor_samples": _integer(0, 1_000_000),
         "anchor_depth_tol": _number(0, 1, lo_open=True),

@@ -29,7 +29,7 @@ from .camera import Camera
 from .images import bilinear, smoothed_stack
 from .jacobian import image_rows, point_jacobians
 from .maps import RaycastMaps
-from .model import BodyModel
+from .model import HINGE, SLIDE, BodyModel
 from .params import ParamSet
 from .solve import (
     condition_number,
@@ -38,6 +38,7 @@ from .solve import (
     robust_scale,
     solve_step,
 )
+from .symmetry import gait_period, joint_pairs, shifted
 
 STATUSES = ("ok", "degraded", "lost")
 #: Joints (by name ending) with a prior toward the neutral pose (see Tracker._pose_prior).
@@ -90,6 +91,9 @@ class TrackOptions:
     pose_prior, pose_sigma : float
         A prior toward the neutral pose on the rotations a side view sees least (abduction,
         twist, lateral bend, root pitch and roll): lambda in grey levels and sigma in rad.
+    symmetry, symmetry_sigma : float
+        The prior that pulls hidden far-side limbs toward the near side's mirror image
+        (lambda in grey levels, sigma in rad), weighted by how hidden the limb is; 0 for none.
     anchor : float
         Weight of the rows that compare with the start frame's appearance of the body (the
         anchor, see :meth:`Tracker.set_reference`) against the frame-to-frame rows; 0 for the
@@ -125,6 +129,8 @@ class TrackOptions:
     cond_warn: float = 1e4
     pose_prior: float = 2.0
     pose_sigma: float = 0.3
+    symmetry: float = 2.0
+    symmetry_sigma: float = 0.1
     anchor: float = 0.0
     anchor_samples: int = 1000
     anchor_depth_tol: float = 0.02
@@ -211,16 +217,20 @@ class _Problem:
     cam1: Camera
     prior_c: np.ndarray  # (lambda / sigma)^2, per parameter
     eq_w: np.ndarray  # equalising weights
-    pose_c: np.ndarray  # (pose_prior / pose_sigma)^2, per dof (zero where there is none)
-    pose_dev: np.ndarray  # pose of frame t minus the neutral pose, per dof
+    # Pose priors: sum_m c_m (L_m . (q_t + P vel) - b_m)^2, over dofs of hinges and slides.
+    pose_L: np.ndarray  # (m, nv)
+    pose_b: np.ndarray  # (m,)
+    pose_c: np.ndarray  # (m,)
+    q_dof: np.ndarray  # (nv,) frame t's joint values in dof order
 
     def prior(self, vel: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """Prior energy at ``vel``, its Hessian (k, k) and half-gradient (k,)."""
         d = vel - self.r
-        e = self.pose_dev + self.basis @ vel
+        LP = self.pose_L @ self.basis
+        e = self.pose_L @ self.q_dof + LP @ vel - self.pose_b
         energy = float(np.sum(self.prior_c * d * d) + np.sum(self.pose_c * e * e))
-        H = np.diag(self.prior_c) + self.basis.T @ (self.pose_c[:, None] * self.basis)
-        g = self.prior_c * d + self.basis.T @ (self.pose_c * e)
+        H = np.diag(self.prior_c) + LP.T @ (self.pose_c[:, None] * LP)
+        g = self.prior_c * d + LP.T @ (self.pose_c * e)
         return energy, H, g
 
 
@@ -252,6 +262,8 @@ class Tracker:
     options : TrackOptions
     warn : callable, optional
         Receives warning messages (one line each); by default they are dropped.
+    fps : float
+        Frames per second (sets the range of gait periods the symmetry prior looks for).
     """
 
     def __init__(
@@ -261,8 +273,10 @@ class Tracker:
         *,
         options: TrackOptions | None = None,
         warn: Callable[[str], None] | None = None,
+        fps: float = 30.0,
     ):
         self.model = model
+        self.fps = fps
         self.params = params
         self.options = options or TrackOptions()
         self.warn = warn or (lambda msg: None)
@@ -277,30 +291,90 @@ class Tracker:
         self._data_w = mujoco.MjData(model.model)
         self.sigma = np.where(params.angular, o.sigma_rot, o.sigma_trans)
         self._radius = self._limb_radius()
-        self._pose_dofs, self._pose_qadr, self._pose_c = self._pose_prior()
+        m = model.model
+        self._dof_qadr = np.full(m.nv, -1)  # the qpos address of each hinge or slide dof
+        for j in range(m.njnt):
+            if int(m.jnt_type[j]) in (HINGE, SLIDE):
+                self._dof_qadr[m.jnt_dofadr[j]] = m.jnt_qposadr[j]
+        self._weak = [
+            int(m.jnt_dofadr[j])
+            for j, name in enumerate(model.joint_names)
+            if m.jnt_type[j] == HINGE and name.endswith(WEAK_JOINTS)
+        ]
+        estimated = set(params.names)
+        self._pairs = [
+            (int(m.jnt_dofadr[model.joint_id(far)]), int(m.jnt_qposadr[model.joint_id(near)]),
+             int(m.jnt_bodyid[model.joint_id(far)]))
+            for far, near in joint_pairs(model.joint_names, params.side)
+            if far in estimated
+        ]  # fmt: skip
         self._stack_cache: dict = {}
-        self._ref = None
-        self._residual_level: list[float] = []
+        self.begin()
         self._warned_cond = False
 
-    def _pose_prior(self):
-        """Dofs with a prior toward the neutral pose (zero): the weakly seen rotations.
+    def begin(self, image=None, q=None, camera=None) -> None:
+        """Start a run: forget the last run's history; remember the start frame's appearance."""
+        self._ref = None
+        self._residual_level: list[float] = []
+        self._history: list[np.ndarray] = []
+        self._seen_max = np.zeros(self.model.model.nbody, int)
+        if image is not None:
+            self._history.append(q.copy())
+            self.set_reference(image, q, camera)
 
-        Abduction, twist, lateral bend and the root's pitch and roll move mostly in depth in a
-        side view; a weak prior toward zero keeps them from wandering where the image says
-        little, and the image overrides it where it does see them.
+    def _hidden(self, maps) -> np.ndarray:
+        """(nbody,) how hidden each body is now: 1 - its pixels / the most it has shown."""
+        counts = np.bincount(maps.body[maps.body >= 0].ravel(), minlength=self.model.model.nbody)
+        self._seen_max = np.maximum(self._seen_max, counts)
+        return np.clip(1.0 - counts / np.maximum(self._seen_max, 1), 0.0, 1.0)
+
+    def _pose_priors(self, q_t: np.ndarray, hidden: np.ndarray):
+        """The pose prior rows for this frame; also says which symmetry prior is on.
+
+        - the weakly seen rotations (abduction, twist, lateral bend, root pitch and roll) toward
+          zero: they move mostly in depth in a side view, so where the image says little they
+          would wander; where it does see them the image overrides the prior;
+        - limbs of the far side that the camera does not see toward the near side's mirror
+          image (the paper's Section 6.4): half a gait period earlier when the near side moves
+          periodically, at the same time otherwise; weighted by how hidden the far limb is.
         """
-        m = self.model.model
-        dofs, qadr, c = [], [], np.zeros(m.nv)
         o = self.options
-        if o.pose_prior <= 0:
-            return np.array(dofs, int), np.array(qadr, int), c
-        for j, name in enumerate(self.model.joint_names):
-            if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE and name.endswith(WEAK_JOINTS):
-                dofs.append(int(m.jnt_dofadr[j]))
-                qadr.append(int(m.jnt_qposadr[j]))
-                c[m.jnt_dofadr[j]] = (o.pose_prior / o.pose_sigma) ** 2
-        return np.array(dofs, int), np.array(qadr, int), c
+        nv = self.model.nv
+        rows, b, c = [], [], []
+        if o.pose_prior > 0:
+            for dof in self._weak:
+                rows.append(dof)
+                b.append(0.0)
+                c.append((o.pose_prior / o.pose_sigma) ** 2)
+        mode = "off"
+        L_extra = []
+        if o.symmetry > 0 and self._pairs and len(self._history) >= 2:
+            hist = np.asarray(self._history)
+            near_q = hist[:, [p[1] for p in self._pairs]]
+            lags = (max(2, int(0.4 * self.fps)), int(2.5 * self.fps))
+            period = (
+                gait_period(near_q, min_lag=lags[0], max_lag=lags[1])
+                if len(hist) > lags[0] * 2
+                else None
+            )
+            mode = "half-period" if period else "off"
+            for far_dof, near_qadr, body in self._pairs if period else ():
+                if hidden[body] <= 0.05:
+                    continue
+                weight = (o.symmetry / o.symmetry_sigma) ** 2 * hidden[body] ** 2
+                row = np.zeros(nv)
+                row[far_dof] = 1.0
+                # The near side's value half a period before frame t+1.
+                target = float(shifted(hist[:, near_qadr], len(hist) - period / 2))
+                L_extra.append(row)
+                b.append(target)
+                c.append(weight)
+        L = np.zeros((len(rows), nv))
+        L[np.arange(len(rows)), rows] = 1.0
+        if L_extra:
+            L = np.vstack([L, np.array(L_extra)])
+        q_dof = np.where(self._dof_qadr >= 0, q_t[np.maximum(self._dof_qadr, 0)], 0.0)
+        return L, np.array(b), np.array(c), q_dof, mode
 
     def _limb_radius(self) -> float:
         """Median capsule radius of the tracked bodies' geoms, m (for the smoothing scale)."""
@@ -563,6 +637,7 @@ class Tracker:
         # 2. maps
         maps = self._maps_at(d, cam0)
         samples = self._pick(maps, d, cam0, o.samples, (frame,))
+        hidden = self._hidden(maps)
         anchors = None
         if getattr(self, "_ref", None) is not None:
             anchors = self._visible_anchors(maps, d, cam0, frame)
@@ -607,8 +682,7 @@ class Tracker:
         # 4. solve
         eq_w = equalising_weights(samples.groups) if o.equalize else np.ones(n)
         eq_w = eq_w * np.where(samples.kind == 1, o.anchor, 1.0)
-        pose_dev = np.zeros(self.model.nv)
-        pose_dev[self._pose_dofs] = q_t[self._pose_qadr]
+        L, b, c, q_dof, symmetry = self._pose_priors(q_t, hidden)
         prob = _Problem(
             q_t,
             basis,
@@ -619,8 +693,10 @@ class Tracker:
             cam1,
             (o.lam / self.sigma) ** 2,
             eq_w,
-            self._pose_c,
-            pose_dev,
+            L,
+            b,
+            c,
+            q_dof,
         )
         proximal = o.proximal_first == "always" or (
             o.proximal_first == "auto" and prediction is None
@@ -664,6 +740,7 @@ class Tracker:
             vel = np.linalg.lstsq(basis, dq, rcond=None)[0]
         if math.isfinite(residual):
             self._residual_level.append(residual)
+        self._history.append(q_next.copy())
         status = "ok"
         if not math.isfinite(residual) or not np.all(np.isfinite(q_next)):
             status = "lost"
@@ -758,9 +835,8 @@ def track(
     for run in runs:
         q = q0.copy()
         pred = None
-        tracker._residual_level = []
         img0 = load(run[0])
-        tracker.set_reference(img0, q0, camera_at(run[0]))
+        tracker.begin(img0, q0, camera_at(run[0]))
         for a, b in zip(run, run[1:], strict=False):
             img1 = load(b)
             q, vel, log = tracker.step(

@@ -62,3 +62,12 @@ def test_tracking_is_deterministic(synth_seq):
     a = run_sequence(Sequence(seq_dir)).arrays
     b = run_sequence(Sequence(seq_dir)).arrays
     np.testing.assert_array_equal(a["qpos"], b["qpos"])
+
+
+def test_full_profile_tracks_both_sides(synth_seq):
+    """All 27 parameters; the far limbs hide behind the body and come back."""
+    _, res, ev = track(synth_seq("walk", frames=90), params="full")
+    assert len(res.params) == 27
+    assert ev.joint_rmse < 5.0, ev.summary()
+    assert ev.root_error < 30.0, ev.summary()
+    assert ev.mpjpe < 45.0, ev.summary()

@@ -1,0 +1,74 @@
+"""Left-right symmetry of human motion: the gait period, and the mirror of one side's joints.
+
+The paper's re-animation (Section 6.4) replays the tracked side's limbs on the other side,
+shifted by half a period for walking and unshifted for standing up. The tracker uses the same
+knowledge as a prior for limbs the camera does not see, and ``mjtrack animate`` to complete a
+one-sided result.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .body import SIDES
+
+
+def gait_period(series: np.ndarray, *, min_lag: int, max_lag: int, threshold: float = 0.5):
+    """The period of a roughly periodic series, by its autocorrelation, or None.
+
+    Parameters
+    ----------
+    series : (T,) or (T, n) ndarray
+        Samples at a fixed rate (columns are summed into one autocorrelation).
+    min_lag, max_lag : int
+        The range of periods to look in, samples.
+    threshold : float
+        The normalised autocorrelation the peak must reach.
+
+    Returns
+    -------
+    float or None
+        The period in samples (refined between samples by a parabola through the peak).
+    """
+    x = np.asarray(series, float)
+    if x.ndim == 1:
+        x = x[:, None]
+    T = len(x)
+    max_lag = min(max_lag, int(T / 1.2))
+    if max_lag <= min_lag + 1:
+        return None
+    x = x - x.mean(axis=0)
+    energy = float(np.sum(x * x))
+    if energy <= 1e-12:
+        return None
+    lags = np.arange(min_lag - 1, max_lag + 2)
+    ac = np.array([np.sum(x[lag:] * x[: T - lag]) / energy * T / (T - lag) for lag in lags])
+    inner = ac[1:-1]
+    i = int(np.argmax(inner))
+    if inner[i] < threshold or i in (0, len(inner) - 1):
+        return None
+    a, b, c = ac[i], ac[i + 1], ac[i + 2]
+    denom = a - 2 * b + c
+    shift = 0.5 * (a - c) / denom if abs(denom) > 1e-12 else 0.0
+    return float(lags[i + 1] + np.clip(shift, -0.5, 0.5))
+
+
+def joint_pairs(joint_names, near: str) -> list[tuple[str, str]]:
+    """(far joint, near joint) pairs of the two sides, e.g. ("left_knee", "right_knee")."""
+    far = next(s for s in SIDES if s != near)
+    names = set(joint_names)
+    return [
+        (n, near + n[len(far) :])
+        for n in joint_names
+        if n.startswith(f"{far}_") and near + n[len(far) :] in names
+    ]
+
+
+def shifted(series: np.ndarray, t: float) -> np.ndarray:
+    """Linear interpolation of a (T, ...) series at fractional index ``t`` (clamped)."""
+    t = float(np.clip(t, 0, len(series) - 1))
+    i = min(int(t), len(series) - 2) if len(series) > 1 else 0
+    f = t - i
+    if len(series) == 1:
+        return series[0]
+    return (1 - f) * series[i] + f * series[i + 1]
