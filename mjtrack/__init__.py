@@ -9,5 +9,9 @@ import os
 
 # MuJoCo reads its OpenGL backend once, on import: default to headless EGL.
 os.environ.setdefault("MUJOCO_GL", "egl")
+# The tracker's matrices are small (a few thousand by at most a few dozen): BLAS threads cost
+# more than they give, and a lot when another process is busy. (Read when numpy is imported.)
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 __version__ = "0.1.0"

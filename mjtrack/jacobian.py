@@ -33,19 +33,15 @@ def point_jacobians(
     (N, 3, k) ndarray
         d point / d parameter: m per rad for rotations, m per m for translations.
     """
-    k = basis.shape[1]
-    out = np.empty((len(points), 3, k))
-    jacp = np.empty((3, m.nv))
-    jacr = np.empty((3, m.nv))
-    for b in np.unique(bodies):
-        mujoco.mj_jacBody(m, d, jacp, jacr, int(b))
-        idx = np.flatnonzero(bodies == b)
-        jt = jacp @ basis  # (3, k)
-        jr = jacr @ basis
-        r = points[idx] - d.xpos[b]  # (n, 3)
-        # omega x r for every parameter column: (n, k, 3) -> (n, 3, k)
-        cross = np.cross(jr.T[None, :, :], r[:, None, :]).transpose(0, 2, 1)
-        out[idx] = jt[None] + cross
+    ids, inverse = np.unique(bodies, return_inverse=True)
+    jt, jr = body_jacobians(m, d, ids, basis)
+    w = jr[inverse]  # (N, 3, k): angular velocity of each point's body per parameter
+    r = (points - d.xpos[bodies])[:, :, None]  # (N, 3, 1): lever arm from the body origin
+    out = jt[inverse]
+    # out += omega x r, component by component
+    out[:, 0] += w[:, 1] * r[:, 2] - w[:, 2] * r[:, 1]
+    out[:, 1] += w[:, 2] * r[:, 0] - w[:, 0] * r[:, 2]
+    out[:, 2] += w[:, 0] * r[:, 1] - w[:, 1] * r[:, 0]
     return out
 
 
@@ -81,6 +77,54 @@ def image_rows(camera: Camera, points: np.ndarray, jac: np.ndarray, grad: np.nda
     G = np.stack([f * ex / z, f * ey / z, -(X * ex + Y * ey) / z], axis=1)
     Gw = G @ camera.rotation  # row vector in world coordinates
     return np.einsum("ni,nik->nk", Gw, jac)
+
+
+def body_jacobians(m: mujoco.MjModel, d: mujoco.MjData, ids: np.ndarray, basis: np.ndarray):
+    """Translational and rotational Jacobians (B, 3, k) of the bodies ``ids`` per parameter."""
+    k = basis.shape[1]
+    jt = np.empty((len(ids), 3, k))
+    jr = np.empty((len(ids), 3, k))
+    jacp = np.empty((3, m.nv))
+    jacr = np.empty((3, m.nv))
+    for i, b in enumerate(ids):
+        mujoco.mj_jacBody(m, d, jacp, jacr, int(b))
+        jt[i] = jacp @ basis
+        jr[i] = jacr @ basis
+    return jt, jr
+
+
+def brightness_rows(
+    m: mujoco.MjModel,
+    d: mujoco.MjData,
+    bodies: np.ndarray,
+    points: np.ndarray,
+    basis: np.ndarray,
+    camera: Camera,
+    grad: np.ndarray,
+) -> np.ndarray:
+    """The rows G J of :func:`image_rows` without forming the point Jacobians.
+
+    ``G . (J_t + omega x r) = G . J_t + (r x G) . omega``: per body, two (n, 3) @ (3, k)
+    products. Same arguments as :func:`point_jacobians` and :func:`image_rows`.
+    """
+    pc = camera.to_camera(points)
+    z = pc[:, 2]
+    f = camera.focal
+    ex, ey = grad[:, 0], grad[:, 1]
+    G = np.stack(
+        [f * ex / z, f * ey / z, -(f * pc[:, 0] * ex + f * pc[:, 1] * ey) / (z * z)], axis=1
+    )
+    Gw = G @ camera.rotation
+    ids, inverse = np.unique(bodies, return_inverse=True)
+    jt, jr = body_jacobians(m, d, ids, basis)
+    rxG = np.cross(points - d.xpos[bodies], Gw)
+    A = np.empty((len(points), basis.shape[1]))
+    order = np.argsort(inverse, kind="stable")
+    bounds = np.searchsorted(inverse[order], np.arange(len(ids) + 1))
+    for i in range(len(ids)):
+        idx = order[bounds[i] : bounds[i + 1]]
+        A[idx] = Gw[idx] @ jt[i] + rxG[idx] @ jr[i]
+    return A
 
 
 def projection_jacobian(camera: Camera, points: np.ndarray, jac: np.ndarray) -> np.ndarray:

@@ -27,7 +27,7 @@ import numpy as np
 
 from .camera import Camera
 from .images import bilinear, smoothed_stack
-from .jacobian import image_rows, point_jacobians
+from .jacobian import brightness_rows
 from .maps import RaycastMaps
 from .model import HINGE, SLIDE, BodyModel
 from .params import ParamSet
@@ -529,8 +529,9 @@ class Tracker:
         iters = 0
         for _ in range(o.iterations if o.iterate else 1):
             w = p.eq_w * huber_weights(cur.rho, cur.scale, o.huber) * cur.valid
-            jac = point_jacobians(m, cur.mjdata, p.samples.bodies, cur.points, p.basis)
-            A = image_rows(p.cam1, cur.points, jac, cur.grad)
+            A = brightness_rows(
+                m, cur.mjdata, p.samples.bodies, cur.points, p.basis, p.cam1, cur.grad
+            )
             cur.rows, cur.weights = A, w
             _, H, g = p.prior(cur.vel)
             step = solve_step(A, cur.rho, w, H * cur.wsum, g * cur.wsum, free)

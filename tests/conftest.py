@@ -1,10 +1,9 @@
-import os
+# ruff: noqa: I001  (mjtrack first: it sets MUJOCO_GL and the BLAS threads before numpy loads)
+import mjtrack  # noqa: F401
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+from pathlib import Path
 
-from pathlib import Path  # noqa: E402
-
-import pytest  # noqa: E402
+import pytest
 
 SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 

@@ -9,7 +9,7 @@ import pytest
 
 from mjtrack.camera import Camera
 from mjtrack.images import bilinear
-from mjtrack.jacobian import image_rows, point_jacobians, projection_jacobian
+from mjtrack.jacobian import brightness_rows, image_rows, point_jacobians, projection_jacobian
 from mjtrack.params import resolve
 
 EPS = 1e-6
@@ -96,6 +96,11 @@ def test_projection_and_image_rows_match_finite_differences(body_model):
     gu = 40 * np.cos(uv[:, 0] / 9.0) / 9.0 * np.cos(uv[:, 1] / 7.0) + 0.2
     gv = -40 * np.sin(uv[:, 0] / 9.0) * np.sin(uv[:, 1] / 7.0) / 7.0
     A = image_rows(c, world, J, np.stack([gu, gv], axis=1))
+    np.testing.assert_allclose(
+        brightness_rows(body_model.model, d, bodies, world, np.eye(nv), c, np.stack([gu, gv], 1)),
+        A,
+        atol=1e-9,
+    )
     for i in range(nv):
         dq = np.zeros(nv)
         dq[i] = EPS
