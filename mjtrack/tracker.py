@@ -68,6 +68,9 @@ class TrackOptions:
     lam : float
         The regulariser lambda (5.2), grey levels: a deviation of sigma from the prediction costs
         as much as a residual of lambda grey levels on every pixel.
+    prior_decay : float
+        The prior pulls toward the prediction times this: below 1, a velocity the image does
+        not confirm decays instead of carrying a past error forward.
     sigma_rot, sigma_trans : float
         Expected deviation from the prediction: rad per frame and m per frame (the W of 5.2).
     predict : bool
@@ -116,6 +119,7 @@ class TrackOptions:
     iterations: int = 8
     tolerance: float = 1e-3
     lam: float = 0.5
+    prior_decay: float = 0.8
     sigma_rot: float = 0.05
     sigma_trans: float = 0.02
     predict: bool = True
@@ -135,7 +139,7 @@ class TrackOptions:
     anchor_samples: int = 1000
     anchor_depth_tol: float = 0.02
     seed_step: float = 0.06
-    seed_range: int = 5
+    seed_range: int = 8
     seed: int = 0
 
 
@@ -210,7 +214,8 @@ class _Problem:
 
     q_t: np.ndarray
     basis: np.ndarray
-    r: np.ndarray  # prediction
+    r: np.ndarray  # prediction: where the iteration starts
+    r_prior: np.ndarray  # what the prior pulls toward (the prediction, damped)
     samples: _Samples
     templates: list  # brightness of the samples in frame t, per scale
     stacks1: list  # frame t+1 smoothed, with gradients, per scale
@@ -225,7 +230,7 @@ class _Problem:
 
     def prior(self, vel: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """Prior energy at ``vel``, its Hessian (k, k) and half-gradient (k,)."""
-        d = vel - self.r
+        d = vel - self.r_prior
         LP = self.pose_L @ self.basis
         e = self.pose_L @ self.q_dof + LP @ vel - self.pose_b
         energy = float(np.sum(self.prior_c * d * d) + np.sum(self.pose_c * e * e))
@@ -241,6 +246,7 @@ class _Eval:
     vel: np.ndarray
     objective: float
     loss: float  # robust mean squared difference of the frame-to-frame rows, grey levels^2
+    data: float  # robust mean squared difference of all rows (the objective without the prior)
     rho: np.ndarray
     grad: np.ndarray
     valid: np.ndarray
@@ -518,16 +524,29 @@ class Tracker:
         frame_loss = float(np.sum(fw * loss) / max(float(fw.sum()), 1e-12))
         prior = p.prior(vel)[0]
         return _Eval(
-            vel, mean_loss + prior, frame_loss, rho, val[:, 1:], valid, points, d, scale, wsum
+            vel,
+            mean_loss + prior,
+            frame_loss,
+            mean_loss,
+            rho,
+            val[:, 1:],
+            valid,
+            points,
+            d,
+            scale,
+            wsum,
         )
 
-    def _solve_scale(self, p: _Problem, level: int, vel: np.ndarray, free) -> tuple[_Eval, int]:
+    def _solve_scale(self, p: _Problem, level: int, vel: np.ndarray, free, *, scale=None,
+                     iterations: int | None = None) -> tuple[_Eval, int]:  # fmt: skip
         """Iterate at one scale from ``vel`` while the robust objective keeps falling (5.3)."""
         o = self.options
         m = self.model.model
-        cur = self._evaluate(p, level, vel)
+        cur = self._evaluate(p, level, vel, scale)
         iters = 0
-        for _ in range(o.iterations if o.iterate else 1):
+        if iterations is None:
+            iterations = o.iterations if o.iterate else 1
+        for _ in range(iterations):
             w = p.eq_w * huber_weights(cur.rho, cur.scale, o.huber) * cur.valid
             A = brightness_rows(
                 m, cur.mjdata, p.samples.bodies, cur.points, p.basis, p.cam1, cur.grad
@@ -547,30 +566,37 @@ class Tracker:
         return cur, iters
 
     def _seed(self, p: _Problem, vel: np.ndarray, params: np.ndarray) -> np.ndarray:
-        """Grid search, one parameter at a time at the coarsest scale, for a poor start.
+        """Multi-start search over each distal link's velocity at the coarsest scale.
 
         The distal links move farther between frames than the texture's capture range when
-        nothing predicts them (METHOD.md); trying their velocity on a grid finds the basin.
+        nothing predicts them (METHOD.md). For one link at a time, start a few coarse
+        iterations (every parameter free, so the proximal ones can make up for the first
+        pass) from each velocity on a grid, and keep the start that ends lowest; all starts are
+        judged with one robust scale so that their objectives compare.
         """
         o = self.options
-        base = self._evaluate(p, 0, vel)
-        scale = base.scale
+        scale = self._evaluate(p, 0, vel).scale
+        n_it = 3 if o.iterate else 1
+
+        def attempt(start):  # a few iterations with the prior centred on the start
+            trial = dataclasses.replace(p, r=start, r_prior=start)
+            return self._solve_scale(trial, 0, start, None, scale=scale, iterations=n_it)[0]
+
+        best = attempt(vel)
         for i in params:
             step = (
                 o.seed_step if self.params.angular[i] else o.seed_step * o.sigma_trans / o.sigma_rot
             )
-            best_v, best_obj = vel, base.objective
+            start = best.vel
             for kk in range(-o.seed_range, o.seed_range + 1):
                 if kk == 0:
                     continue
-                cand = vel.copy()
+                cand = start.copy()
                 cand[i] += kk * step
-                e = self._evaluate(p, 0, cand, scale)
-                if e.objective < best_obj:
-                    best_v, best_obj = cand, e.objective
-            vel = best_v
-            base = self._evaluate(p, 0, vel, scale)
-        return vel
+                e = attempt(cand)
+                if e.data < best.data:  # judged by the images alone
+                    best = e
+        return best.vel
 
     def _solve(self, p: _Problem, proximal: bool) -> tuple[_Eval, int]:
         distal = self.params.distal
@@ -580,7 +606,10 @@ class Tracker:
         cur = None
         for n, free in enumerate(passes):
             if proximal and n == 1:
+                # The search's result stands in for the missing (or failed) prediction, held
+                # weakly: it lies on a grid.
                 vel = self._seed(p, vel, np.flatnonzero(distal))
+                p = dataclasses.replace(p, r=vel, r_prior=vel, prior_c=0.01 * p.prior_c)
             for level in range(len(p.templates)):
                 cur, it = self._solve_scale(p, level, vel, free)
                 vel = cur.vel
@@ -688,6 +717,7 @@ class Tracker:
             q_t,
             basis,
             r,
+            o.prior_decay * r,
             samples,
             templates,
             stacks1,
@@ -715,7 +745,7 @@ class Tracker:
         ):
             alt, it2 = self._solve(prob, True)
             iters += it2
-            if alt.objective < cur.objective:
+            if alt.data < cur.data:
                 cur, residual, proximal = alt, math.sqrt(alt.loss), True
         vel = cur.vel
         cond = float("inf")

@@ -84,18 +84,41 @@ def test_no_motion_gives_no_motion(body_model, scene):
     np.testing.assert_allclose(v_est, 0, atol=1e-4)
 
 
-def test_iterating_and_coarse_to_fine_beat_one_step(body_model, scene):
-    """One Gauss-Newton step (the paper without 5.3) recovers a large motion worse."""
+def errors_by_options(body_model, scene, motion, variants):
     pset = resolve(body_model, "walk", side="right")
-    big = {k: 2 * x for k, x in MOTION.items()}
-    q0, _, v, img0, img1, cam = two_frames(body_model, scene, pset, big)
+    q0, _, v, img0, img1, cam = two_frames(body_model, scene, pset, motion)
     errs = {}
-    for name, opts in {"iterate": {}, "one step": {"iterate": False, "levels": 1}}.items():
+    for name, opts in variants.items():
         t = Tracker(body_model, pset, options=TrackOptions(**opts))
         _, v_est, _ = t.step(0, q0, (img0, img1), (cam, cam), None, keys=(0, 1))
         errs[name] = np.abs(np.degrees(v_est - v)[pset.angular]).max()
-    assert errs["iterate"] < 1.0, errs
-    assert errs["one step"] > 2 * errs["iterate"]
+    return errs
+
+
+def test_iterating_and_coarse_to_fine_beat_one_step(body_model, scene):
+    """One Gauss-Newton step at one scale (the paper without 5.3) is less exact."""
+    errs = errors_by_options(
+        body_model,
+        scene,
+        MOTION,
+        {
+            "iterate": {"proximal_first": "never"},
+            "one step": {"iterate": False, "levels": 1, "proximal_first": "never"},
+        },
+    )
+    assert errs["iterate"] < 0.3, errs
+    assert errs["one step"] > 2 * errs["iterate"], errs
+
+
+def test_proximal_first_finds_large_distal_motion(body_model, scene):
+    """With no prediction, forearm and shin moving far fall into a wrong solution (METHOD.md);
+    solving the proximal links first and searching the distal ones recovers them."""
+    big = {k: 3 * x for k, x in MOTION.items()}
+    errs = errors_by_options(
+        body_model, scene, big, {"auto": {}, "never": {"proximal_first": "never"}}
+    )
+    assert errs["auto"] < 1.0, errs
+    assert errs["never"] > 5.0, errs
 
 
 def test_condition_number_flags_parameters_the_image_does_not_constrain(body_model, scene):
