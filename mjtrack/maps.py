@@ -177,3 +177,41 @@ def set_mujoco_camera(m: mujoco.MjModel, data: mujoco.MjData, cam_id: int, camer
     m.cam_quat[cam_id] = quat
     m.cam_fovy[cam_id] = camera.fovy
     mujoco.mj_camlight(m, data)  # mj_kinematics does not update cameras
+
+
+_ROUND = tuple(int(g) for g in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER,
+                                 mujoco.mjtGeom.mjGEOM_SPHERE))  # fmt: skip
+
+
+def projected_areas(model: BodyModel, data: mujoco.MjData, camera: Camera) -> np.ndarray:
+    """(nbody,) pixels each body would cover if nothing hid it (an estimate from its geoms).
+
+    Capsules and spheres by their projected outline at their mean depth; boxes by the convex
+    hull of their projected corners. Visible pixels over this say how hidden a part is.
+    """
+    import cv2
+
+    m = model.model
+    areas = np.zeros(m.nbody)
+    f = camera.focal
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    for g in np.flatnonzero(model.body_geom_mask):
+        t = int(m.geom_type[g])
+        size = m.geom_size[g]
+        pos = data.geom_xpos[g]
+        mat = data.geom_xmat[g].reshape(3, 3)
+        z = camera.to_camera(pos[None])[0, 2]
+        if z <= 1e-3:
+            continue
+        if t in _ROUND:
+            half = size[1] if t != int(mujoco.mjtGeom.mjGEOM_SPHERE) else 0.0
+            ends = camera.project(np.stack([pos + half * mat[:, 2], pos - half * mat[:, 2]]))
+            rho = f * size[0] / z
+            length = float(np.linalg.norm(ends[0] - ends[1])) if np.isfinite(ends).all() else 0.0
+            areas[m.geom_bodyid[g]] += 2 * rho * length + np.pi * rho * rho
+        else:  # boxes, and anything else by its bounding box
+            pts = camera.project(pos + (corners * size[:3]) @ mat.T)
+            if np.isfinite(pts).all():
+                hull = cv2.convexHull(pts.astype(np.float32))
+                areas[m.geom_bodyid[g]] += float(cv2.contourArea(hull))
+    return areas

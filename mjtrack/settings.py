@@ -122,6 +122,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "pose_prior": _number(0, 1e6),
         "pose_sigma": _number(0, 10, lo_open=True),
         "symmetry": _number(0, 1e6),
+        "hold_hidden": _boolean,
         "symmetry_sigma": _number(0, 10, lo_open=True),
         "anchor": _number(0, 1e3),
         "anchor_samples": _integer(0, 1_000_000),

@@ -28,7 +28,7 @@ import numpy as np
 from .camera import Camera
 from .images import bilinear, smoothed_stack
 from .jacobian import brightness_rows
-from .maps import RaycastMaps
+from .maps import RaycastMaps, projected_areas
 from .model import HINGE, SLIDE, BodyModel
 from .params import ParamSet
 from .solve import (
@@ -97,6 +97,9 @@ class TrackOptions:
     symmetry, symmetry_sigma : float
         The prior that pulls hidden far-side limbs toward the near side's mirror image
         (lambda in grey levels, sigma in rad), weighted by how hidden the limb is; 0 for none.
+    hold_hidden : bool
+        A part more than half hidden has its predicted velocity damped toward zero (fully when
+        it is wholly hidden): what the camera does not see keeps its pose.
     anchor : float
         Weight of the rows that compare with the start frame's appearance of the body (the
         anchor, see :meth:`Tracker.set_reference`) against the frame-to-frame rows; 0 for the
@@ -134,6 +137,7 @@ class TrackOptions:
     pose_prior: float = 2.0
     pose_sigma: float = 0.3
     symmetry: float = 2.0
+    hold_hidden: bool = False
     symmetry_sigma: float = 0.1
     anchor: float = 0.0
     anchor_samples: int = 1000
@@ -314,6 +318,10 @@ class Tracker:
             for far, near in joint_pairs(model.joint_names, params.side)
             if far in estimated
         ]  # fmt: skip
+        pelvis = int(model.body_ids[0])
+        self._param_body = np.array(
+            [int(m.dof_bodyid[dof]) if dof >= 0 else pelvis for dof in params._dofs], int
+        )
         self._stack_cache: dict = {}
         self.begin()
         self._warned_cond = False
@@ -323,16 +331,15 @@ class Tracker:
         self._ref = None
         self._residual_level: list[float] = []
         self._history: list[np.ndarray] = []
-        self._seen_max = np.zeros(self.model.model.nbody, int)
         if image is not None:
             self._history.append(q.copy())
             self.set_reference(image, q, camera)
 
-    def _hidden(self, maps) -> np.ndarray:
-        """(nbody,) how hidden each body is now: 1 - its pixels / the most it has shown."""
+    def _hidden(self, maps, data: mujoco.MjData, camera: Camera) -> np.ndarray:
+        """(nbody,) how hidden each body is in frame t: 1 - its pixels / its unhidden area."""
         counts = np.bincount(maps.body[maps.body >= 0].ravel(), minlength=self.model.model.nbody)
-        self._seen_max = np.maximum(self._seen_max, counts)
-        return np.clip(1.0 - counts / np.maximum(self._seen_max, 1), 0.0, 1.0)
+        area = projected_areas(self.model, data, camera)
+        return np.clip(1.0 - counts / np.maximum(area, 1.0), 0.0, 1.0)
 
     def _pose_priors(self, q_t: np.ndarray, hidden: np.ndarray):
         """The pose prior rows for this frame; also says which symmetry prior is on.
@@ -389,7 +396,8 @@ class Tracker:
         radii = [
             m.geom_size[g, 0]
             for g in np.flatnonzero(mask)
-            if m.geom_type[g] in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER)
+            if int(m.geom_type[g])
+            in (int(mujoco.mjtGeom.mjGEOM_CAPSULE), int(mujoco.mjtGeom.mjGEOM_CYLINDER))
         ]
         return float(np.median(radii)) if radii else 0.05
 
@@ -667,7 +675,10 @@ class Tracker:
         # 2. maps
         maps = self._maps_at(d, cam0)
         samples = self._pick(maps, d, cam0, o.samples, (frame,))
-        hidden = self._hidden(maps)
+        hidden = self._hidden(maps, d, cam0)
+        if prediction is not None and o.hold_hidden:
+            # A part the camera hardly sees keeps its pose rather than carry its velocity on.
+            r = r * (1.0 - np.clip(2 * hidden[self._param_body] - 1, 0.0, 1.0))
         anchors = None
         if getattr(self, "_ref", None) is not None:
             anchors = self._visible_anchors(maps, d, cam0, frame)
