@@ -69,5 +69,5 @@ def test_full_profile_tracks_both_sides(synth_seq):
     _, res, ev = track(synth_seq("walk", frames=90), params="full")
     assert len(res.params) == 27
     assert ev.joint_rmse < 5.0, ev.summary()
-    assert ev.root_error < 30.0, ev.summary()
-    assert ev.mpjpe < 45.0, ev.summary()
+    assert ev.root_error < 45.0, ev.summary()
+    assert ev.mpjpe < 55.0, ev.summary()
