@@ -43,6 +43,8 @@ class Motion:
         (seat centre x, seat height).
     profile : str
         The paper's parameter profile for this motion.
+    mirror : str
+        How the two sides relate: "half-period" (gait) or "copy" (both alike).
     """
 
     name: str
@@ -50,6 +52,7 @@ class Motion:
     camera: str
     props: dict
     profile: str
+    mirror: str = "half-period"
 
 
 def _bump(phase: np.ndarray, centre: float, kappa: float) -> np.ndarray:
@@ -226,7 +229,8 @@ def generate(model: BodyModel, name: str, *, frames: int, fps: float) -> Motion:
         )
     else:
         qpos = _plant_feet(model, qpos, yaw, dt)
-    return Motion(name, qpos, camera, props, "walk" if name == "walk" else name)
+    mirror = "copy" if name == "chair" else "auto"
+    return Motion(name, qpos, camera, props, "walk" if name == "walk" else name, mirror)
 
 
 def _plant_chair(model: BodyModel, qpos: np.ndarray) -> np.ndarray:

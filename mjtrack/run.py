@@ -65,10 +65,13 @@ def run_sequence(
             f"--start {start}: not a frame of {seq.folder} "
             f"(frames {seq.frames[0]} to {seq.frames[-1]})"
         )
+    q0 = seq.q0
+    if start != seq.start:
+        q0 = _truth_pose(seq, start, warn)
     direction = direction or ts.get("direction", "forward")
     side = ts.get("side", "auto")
     if side == "auto":
-        side = seq.model.camera_side(seq.q0, seq.camera_at(start).position)
+        side = seq.model.camera_side(q0, seq.camera_at(start).position)
     bodies = ts.get("bodies")
     if isinstance(bodies, str):
         bodies = [b.strip() for b in bodies.split(",") if b.strip()]
@@ -87,7 +90,7 @@ def run_sequence(
         frames,
         seq.load,
         seq.camera_at,
-        seq.q0,
+        q0,
         start=start,
         direction=direction,
         on_frame=on_frame,
@@ -98,6 +101,23 @@ def run_sequence(
     settings["track"] = {**ts, "params": spec, "start": start, "direction": direction, "side": side}
     arrays = result_arrays(seq, tr, pset, settings)
     return RunResult(tr, pset, arrays)
+
+
+def _truth_pose(seq: Sequence, frame: int, warn) -> np.ndarray:
+    """The start pose for another start frame: only ground truth can give it."""
+    from .result import load_npz
+
+    if not seq.truth_path().exists():
+        raise MjtrackError(
+            f"--start {frame}: {seq.settings_path} gives the pose of frame {seq.start}; "
+            f"set [track] start = {frame} and the [pose] of that frame"
+        )
+    truth = load_npz(seq.truth_path(), "truth")
+    if list(truth["joint_names"]) != list(seq.model.joint_names) or frame not in truth["frames"]:
+        raise MjtrackError(f"--start {frame}: {seq.truth_path()} has no pose of this model there")
+    if warn is not None:
+        warn(f"start pose of frame {frame} taken from {seq.truth_path().name}")
+    return truth["qpos"][list(truth["frames"]).index(frame)].copy()
 
 
 def result_arrays(seq: Sequence, tr: Track, pset: ParamSet, settings: dict) -> dict:

@@ -123,6 +123,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "pose_sigma": _number(0, 10, lo_open=True),
         "symmetry": _number(0, 1e6),
         "hold_hidden": _boolean,
+        "mirror": _choice("auto", "half-period", "copy", "none"),
         "symmetry_sigma": _number(0, 10, lo_open=True),
         "anchor": _number(0, 1e3),
         "anchor_samples": _integer(0, 1_000_000),

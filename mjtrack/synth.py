@@ -256,7 +256,12 @@ def synthesise(
             "track": "camera_track.csv",
         },
         "body": {"model": "bundled", "height": round(size.height, 6)},
-        "track": {"params": profile or mot.profile, "start": 0, "direction": "forward"},
+        "track": {
+            "params": profile or mot.profile,
+            "start": 0,
+            "direction": "forward",
+            "mirror": mot.mirror,
+        },
         "pose": start_pose,
     }
     if size != BodySize.from_height(size.height):

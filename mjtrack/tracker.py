@@ -97,6 +97,11 @@ class TrackOptions:
     symmetry, symmetry_sigma : float
         The prior that pulls hidden far-side limbs toward the near side's mirror image
         (lambda in grey levels, sigma in rad), weighted by how hidden the limb is; 0 for none.
+    mirror : str
+        How hidden far-side limbs follow the near side: "half-period" (walking: the near
+        side half a gait period earlier, once the period shows in the series), "copy" (both
+        sides alike, as in standing up), "auto" (half-period when the motion is periodic,
+        else nothing) or "none".
     hold_hidden : bool
         A part more than half hidden has its predicted velocity damped toward zero (fully when
         it is wholly hidden): what the camera does not see keeps its pose.
@@ -137,9 +142,10 @@ class TrackOptions:
     pose_prior: float = 2.0
     pose_sigma: float = 0.3
     symmetry: float = 2.0
+    mirror: str = "auto"
     hold_hidden: bool = False
     symmetry_sigma: float = 0.1
-    anchor: float = 0.0
+    anchor: float = 0.5
     anchor_samples: int = 1000
     anchor_depth_tol: float = 0.02
     seed_step: float = 0.06
@@ -306,6 +312,7 @@ class Tracker:
         for j in range(m.njnt):
             if int(m.jnt_type[j]) in (HINGE, SLIDE):
                 self._dof_qadr[m.jnt_dofadr[j]] = m.jnt_qposadr[j]
+        self._qadr_dof = {int(a): dof for dof, a in enumerate(self._dof_qadr) if a >= 0}
         self._weak = [
             int(m.jnt_dofadr[j])
             for j, name in enumerate(model.joint_names)
@@ -361,27 +368,28 @@ class Tracker:
                 c.append((o.pose_prior / o.pose_sigma) ** 2)
         mode = "off"
         L_extra = []
-        if o.symmetry > 0 and self._pairs and len(self._history) >= 2:
+        if o.symmetry > 0 and o.mirror != "none" and self._pairs and self._history:
             hist = np.asarray(self._history)
-            near_q = hist[:, [p[1] for p in self._pairs]]
-            lags = (max(2, int(0.4 * self.fps)), int(2.5 * self.fps))
-            period = (
-                gait_period(near_q, min_lag=lags[0], max_lag=lags[1])
-                if len(hist) > lags[0] * 2
-                else None
-            )
-            mode = "half-period" if period else "off"
-            for far_dof, near_qadr, body in self._pairs if period else ():
+            period = None
+            if o.mirror in ("auto", "half-period"):
+                lags = (max(2, int(0.4 * self.fps)), int(2.5 * self.fps))
+                if len(hist) > 2 * lags[0]:
+                    period = gait_period(hist[:, [p[1] for p in self._pairs]], min_lag=lags[0],
+                                         max_lag=lags[1])  # fmt: skip
+            mode = "copy" if o.mirror == "copy" else ("half-period" if period else "off")
+            for far_dof, near_qadr, body in self._pairs if mode != "off" else ():
                 if hidden[body] <= 0.05:
                     continue
-                weight = (o.symmetry / o.symmetry_sigma) ** 2 * hidden[body] ** 2
                 row = np.zeros(nv)
                 row[far_dof] = 1.0
-                # The near side's value half a period before frame t+1.
-                target = float(shifted(hist[:, near_qadr], len(hist) - period / 2))
+                if mode == "copy":  # both sides alike: far minus near toward zero
+                    row[self._qadr_dof[near_qadr]] = -1.0
+                    target = 0.0
+                else:  # the near side's value half a period before frame t+1
+                    target = float(shifted(hist[:, near_qadr], len(hist) - period / 2))
                 L_extra.append(row)
                 b.append(target)
-                c.append(weight)
+                c.append((o.symmetry / o.symmetry_sigma) ** 2 * hidden[body] ** 2)
         L = np.zeros((len(rows), nv))
         L[np.arange(len(rows)), rows] = 1.0
         if L_extra:
@@ -516,6 +524,11 @@ class Tracker:
         uv1 = p.cam1.project(points)
         val, valid = bilinear(p.stacks1[level], uv1)
         rho = val[:, 0] - p.templates[level]
+        anchor = p.samples.kind == 1
+        if anchor.any():
+            rho[anchor] = _photometric_residual(
+                val[anchor, 0], p.templates[level][anchor], p.samples.groups[anchor], valid[anchor]
+            )
         if scale is None:  # a robust scale for each kind of row (frame t, anchor)
             kind = p.samples.kind
             scale = np.empty(len(rho))
@@ -803,6 +816,26 @@ class Tracker:
             stages={s: v * 1e3 for s, v in stages.items()},
         )
         return q_next, vel, log
+
+
+def _photometric_residual(value, template, groups, valid, lo=0.5, hi=2.0):
+    """value - (gain * template + offset), with a gain and offset fitted per group.
+
+    The start frame's brightness of a part changes as the part turns to the light; a gain and
+    an offset per part (least squares over its rows) absorb that, so the anchor compares the
+    pattern rather than the shading.
+    """
+    _, g = np.unique(groups, return_inverse=True)
+    w = valid.astype(float)
+    n = np.bincount(g, w) + 1e-9
+    mt = np.bincount(g, w * template) / n
+    mv = np.bincount(g, w * value) / n
+    ct = template - mt[g]
+    cv = value - mv[g]
+    var = np.bincount(g, w * ct * ct) + 1e-9
+    cov = np.bincount(g, w * ct * cv)
+    gain = np.clip(cov / var, lo, hi)
+    return cv - gain[g] * ct
 
 
 @dataclasses.dataclass(frozen=True)

@@ -172,3 +172,17 @@ def test_prior_pulls_unsupported_parameters_to_the_prediction():
     s = solve_step(A, rho, np.ones(50), np.diag(c), c * offset)
     assert s[0] == pytest.approx(0.5)
     assert s[1] == pytest.approx(-0.3)
+
+
+def test_photometric_residual_absorbs_gain_and_offset_per_part():
+    from mjtrack.tracker import _photometric_residual
+
+    rng = np.random.default_rng(2)
+    template = rng.uniform(20, 200, 300)
+    groups = np.repeat([4, 7, 9], 100)
+    gain = np.array([1.3, 0.8, 1.0])[np.repeat([0, 1, 2], 100)]
+    value = gain * template + np.repeat([10.0, -5.0, 0.0], 100)
+    res = _photometric_residual(value, template, groups, np.ones(300, bool))
+    np.testing.assert_allclose(res, 0, atol=1e-9)
+    value[5] += 50.0  # a pattern change stays in the residual
+    assert _photometric_residual(value, template, groups, np.ones(300, bool))[5] > 45

@@ -41,13 +41,14 @@ def test_backward_and_both_directions_join_into_one_series(synth_seq):
     truth = load_npz(seq_dir / "truth.npz", "truth")
     import tomllib
 
-    # Start in the middle, from the true pose there: track back to 0 and forward to the end.
+    # Start in the middle (the start pose from the truth): track back to 0 and on to the end.
     seq = Sequence(seq_dir)
-    seq.start = 15
-    seq.q0 = truth["qpos"][15].copy()
-    res = run_sequence(seq, direction="both")
+    notes = []
+    res = run_sequence(seq, start=15, direction="both", warn=notes.append)
+    assert any("taken from truth.npz" in n for n in notes)
     a = res.arrays
     np.testing.assert_array_equal(a["frames"], np.arange(30))
+    np.testing.assert_array_equal(a["qpos"][15], truth["qpos"][15])
     ev = evaluate(seq.model, a, truth)
     assert ev.joint_rmse < 2.0, ev.summary()
     assert a["status"][15] == "ok" and a["iterations"][15] == 0  # the start frame
@@ -55,6 +56,13 @@ def test_backward_and_both_directions_join_into_one_series(synth_seq):
     dq = np.diff(a["qpos"], axis=0)
     np.testing.assert_allclose(dq, a["qvel"][:-1] / a["fps"], atol=1e-9)
     assert tomllib.loads(str(a["settings"]))["track"]["direction"] == "both"
+
+
+def test_backward_tracking_alone(synth_seq):
+    seq = Sequence(synth_seq("walk", frames=30))
+    res = run_sequence(seq, start=29, direction="backward")
+    ev = evaluate(seq.model, res.arrays, load_npz(seq.truth_path(), "truth"))
+    assert ev.frames == 30 and ev.joint_rmse < 2.0, ev.summary()
 
 
 def test_tracking_is_deterministic(synth_seq):
