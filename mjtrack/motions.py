@@ -53,6 +53,7 @@ class Motion:
     props: dict
     profile: str
     mirror: str = "half-period"
+    root: np.ndarray | None = None  # (T, 3) pelvis path, m
 
 
 def _bump(phase: np.ndarray, centre: float, kappa: float) -> np.ndarray:
@@ -230,7 +231,9 @@ def generate(model: BodyModel, name: str, *, frames: int, fps: float) -> Motion:
     else:
         qpos = _plant_feet(model, qpos, yaw, dt)
     mirror = "copy" if name == "chair" else "auto"
-    return Motion(name, qpos, camera, props, "walk" if name == "walk" else name, mirror)
+    adr = [model.model.jnt_qposadr[model.joint_id(n)] for n in ("root_x", "root_y", "root_z")]
+    profile = "walk" if name == "walk" else name
+    return Motion(name, qpos, camera, props, profile, mirror, qpos[:, adr].copy())
 
 
 def _plant_chair(model: BodyModel, qpos: np.ndarray) -> np.ndarray:

@@ -60,11 +60,17 @@ def blob_print(
 
 
 def _props_xml(motion: Motion) -> tuple[str, str]:
-    """Worldbody and asset fragments for the wall and the motion's props."""
+    """Worldbody and asset fragments for the walls and the motion's props.
+
+    The walls stand 3.5 m behind the farthest point of the path and 6 m behind its start, so
+    the person never walks into them.
+    """
+    x0 = float(motion.root[:, 0].min()) - 6.0
+    y1 = float(motion.root[:, 1].max()) + 3.5
     world = [
-        '    <geom name="wall" type="plane" size="60 4 0.1" pos="0 3.5 3.5" zaxis="0 -1 0"'
+        f'    <geom name="wall" type="plane" size="60 4 0.1" pos="0 {y1:.3f} 3.5" zaxis="0 -1 0"'
         ' material="wall" group="2"/>',
-        '    <geom name="wall_side" type="plane" size="60 4 0.1" pos="-6 0 3.5" zaxis="1 0 0"'
+        f'    <geom name="wall_side" type="plane" size="60 4 0.1" pos="{x0:.3f} 0 3.5" zaxis="1 0 0"'
         ' material="wall" group="2"/>',
     ]
     asset = [

@@ -18,7 +18,9 @@ def scene():
     from mjtrack.synth import scene_model
 
     m = scene_model(
-        BodySize.from_height(), Motion("walk", np.zeros((1, 1)), "fixed", {}, "walk"), seed=0
+        BodySize.from_height(),
+        Motion("walk", np.zeros((1, 1)), "fixed", {}, "walk", root=np.zeros((1, 3))),
+        seed=0,
     )
     cam = Camera.look_at([1.2, -2.6, 1.2], [0, 0, 0.95], width=320, height=240, fovy=45)
     r = SceneRenderer(m, cam.width, cam.height, shadows=False)
