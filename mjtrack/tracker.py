@@ -348,6 +348,21 @@ class Tracker:
         area = projected_areas(self.model, data, camera)
         return np.clip(1.0 - counts / np.maximum(area, 1.0), 0.0, 1.0)
 
+    def _mirror_mode(self) -> tuple[str, float | None]:
+        """How the far side follows the near one now: "half-period" (with the period, frames),
+        "copy", or "off" (no symmetry, or no period seen yet)."""
+        o = self.options
+        if o.mirror == "none" or not self._pairs or not self._history:
+            return "off", None
+        if o.mirror == "copy":
+            return "copy", None
+        lags = (max(2, int(0.4 * self.fps)), int(2.5 * self.fps))
+        if len(self._history) <= 2 * lags[0]:
+            return "off", None
+        hist = np.asarray(self._history)
+        period = gait_period(hist[:, [p[1] for p in self._pairs]], min_lag=lags[0], max_lag=lags[1])
+        return ("half-period", period) if period else ("off", None)
+
     def _pose_priors(self, q_t: np.ndarray, hidden: np.ndarray):
         """The pose prior rows for this frame; also says which symmetry prior is on.
 
@@ -366,18 +381,11 @@ class Tracker:
                 rows.append(dof)
                 b.append(0.0)
                 c.append((o.pose_prior / o.pose_sigma) ** 2)
-        mode = "off"
         L_extra = []
-        if o.symmetry > 0 and o.mirror != "none" and self._pairs and self._history:
+        mode, period = self._mirror_mode()
+        if o.symmetry > 0 and mode != "off":
             hist = np.asarray(self._history)
-            period = None
-            if o.mirror in ("auto", "half-period"):
-                lags = (max(2, int(0.4 * self.fps)), int(2.5 * self.fps))
-                if len(hist) > 2 * lags[0]:
-                    period = gait_period(hist[:, [p[1] for p in self._pairs]], min_lag=lags[0],
-                                         max_lag=lags[1])  # fmt: skip
-            mode = "copy" if o.mirror == "copy" else ("half-period" if period else "off")
-            for far_dof, near_qadr, body in self._pairs if mode != "off" else ():
+            for far_dof, near_qadr, body in self._pairs:
                 if hidden[body] <= 0.05:
                     continue
                 row = np.zeros(nv)
