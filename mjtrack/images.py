@@ -67,16 +67,10 @@ def bilinear(stack: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     H, W = stack.shape[:2]
     u, v = uv[:, 0], uv[:, 1]
     valid = np.isfinite(u) & np.isfinite(v) & (u >= 0) & (v >= 0) & (u <= W - 1) & (v <= H - 1)
-    u = np.where(valid, u, 0.0)
-    v = np.where(valid, v, 0.0)
-    u0 = np.minimum(u.astype(np.intp), W - 2)
-    v0 = np.minimum(v.astype(np.intp), H - 2)
-    fu = (u - u0)[:, None]
-    fv = (v - v0)[:, None]
-    flat = stack.reshape(H * W, -1)
-    i = v0 * W + u0
-    top = flat[i] * (1 - fu) + flat[i + 1] * fu
-    bottom = flat[i + W] * (1 - fu) + flat[i + W + 1] * fu
-    out = top * (1 - fv) + bottom * fv
+    mapx = np.where(valid, u, 0.0).astype(np.float32)[:, None]
+    mapy = np.where(valid, v, 0.0).astype(np.float32)[:, None]
+    # OpenCV's remap interpolates all channels in one pass (fixed-point weights, 1/32 pixel).
+    out = cv2.remap(stack, mapx, mapy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    out = out.reshape(len(u), -1).astype(np.float64)
     out[~valid] = 0.0
     return out, valid

@@ -104,6 +104,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "levels": _integer(1, 8),
         "coarse_fraction": _number(0.01, 1.0),
         "fine_sigma": _number(0, 20),
+        "coarse_stride": _integer(1, 8),
         "iterations": _integer(1, 100),
         "tolerance": _number(0, 1),
         "lam": _number(0, 1e6),

@@ -74,9 +74,9 @@ def solve_step(
     idx = np.arange(k) if free is None else np.flatnonzero(free)
     if idx.size == 0:
         return s
-    Af = A[:, idx]
+    Af = A if free is None else A[:, idx]
     Aw = Af * w[:, None]
-    N = Af.T @ Aw + H[np.ix_(idx, idx)]
+    N = Af.T @ Aw + (H if free is None else H[np.ix_(idx, idx)])
     rhs = -(Aw.T @ rho) - g[idx]
     # A tiny ridge keeps parameters with no support (hidden parts, zero prior) at zero step.
     N[np.diag_indices_from(N)] += 1e-9 * (np.trace(N) / len(idx) + 1e-12)

@@ -61,6 +61,9 @@ class TrackOptions:
         it below a third).
     fine_sigma : float
         The finest smoothing sigma, pixels.
+    coarse_stride : int
+        Each coarser scale uses every n-th row of the next finer one (its blurred neighbours
+        say the same): 1 uses all rows at every scale.
     iterations : int
         Most iterations per scale.
     tolerance : float
@@ -124,6 +127,7 @@ class TrackOptions:
     levels: int = 3
     coarse_fraction: float = 0.3
     fine_sigma: float = 1.0
+    coarse_stride: int = 1
     iterations: int = 8
     tolerance: float = 1e-3
     lam: float = 0.5
@@ -219,6 +223,26 @@ class _Samples:
 
 
 @dataclasses.dataclass
+class _Level:
+    """The rows of one smoothing scale: coarse scales use every 2nd or 4th sample (blurred
+    neighbours say the same), the finest all of them."""
+
+    samples: _Samples
+    template: np.ndarray  # brightness of the samples where they come from (frame t or start)
+    stack1: np.ndarray  # frame t+1 smoothed, with gradients
+    eq_w: np.ndarray  # equalising (and anchor) weights
+    anchor: np.ndarray  # (N,) bool: anchor rows
+    kinds: tuple  # (kind, rows) pairs for the robust scale of each kind of row
+
+    @classmethod
+    def make(cls, samples, template, stack1, eq_w, stride):
+        idx = np.arange(0, len(samples), stride)
+        sub = samples.subset(idx)
+        kinds = tuple((k, sub.kind == k) for k in (0, 1) if np.any(sub.kind == k))
+        return cls(sub, template[idx], stack1, eq_w[idx], sub.kind == 1, kinds)
+
+
+@dataclasses.dataclass
 class _Problem:
     """One frame pair's fixed inputs to the solve."""
 
@@ -226,12 +250,9 @@ class _Problem:
     basis: np.ndarray
     r: np.ndarray  # prediction: where the iteration starts
     r_prior: np.ndarray  # what the prior pulls toward (the prediction, damped)
-    samples: _Samples
-    templates: list  # brightness of the samples in frame t, per scale
-    stacks1: list  # frame t+1 smoothed, with gradients, per scale
+    levels: list  # _Level per scale, coarse to fine
     cam1: Camera
     prior_c: np.ndarray  # (lambda / sigma)^2, per parameter
-    eq_w: np.ndarray  # equalising weights
     # Pose priors: sum_m c_m (L_m . (q_t + P vel) - b_m)^2, over dofs of hinges and slides.
     pose_L: np.ndarray  # (m, nv)
     pose_b: np.ndarray  # (m,)
@@ -528,43 +549,30 @@ class Tracker:
 
     def _evaluate(self, p: _Problem, level: int, vel: np.ndarray, scale: float | None = None):
         """Residuals at ``vel`` on scale ``level``: an _Eval with the robust objective."""
-        d, points = self._warp(p.q_t, p.basis, vel, p.samples)
-        uv1 = p.cam1.project(points)
-        val, valid = bilinear(p.stacks1[level], uv1)
-        rho = val[:, 0] - p.templates[level]
-        anchor = p.samples.kind == 1
-        if anchor.any():
-            rho[anchor] = _photometric_residual(
-                val[anchor, 0], p.templates[level][anchor], p.samples.groups[anchor], valid[anchor]
+        lv = p.levels[level]
+        d, points = self._warp(p.q_t, p.basis, vel, lv.samples)
+        val, valid = bilinear(lv.stack1, p.cam1.project(points))
+        rho = val[:, 0] - lv.template
+        if lv.anchor.any():
+            a = lv.anchor
+            rho[a] = _photometric_residual(
+                val[a, 0], lv.template[a], lv.samples.groups[a], valid[a]
             )
         if scale is None:  # a robust scale for each kind of row (frame t, anchor)
-            kind = p.samples.kind
             scale = np.empty(len(rho))
-            for k_ in (0, 1):
-                sel = kind == k_
-                if sel.any():
-                    scale[sel] = robust_scale(rho[sel & valid])
+            for _, rows in lv.kinds:
+                scale[rows] = robust_scale(rho[rows & valid])
         c = self.options.huber * scale
         a = np.abs(rho)
         loss = np.where(a <= c, rho**2, 2 * c * a - c * c) if self.options.huber > 0 else rho**2
-        wsum = max(float(np.sum(p.eq_w * valid)), 1e-12)
-        mean_loss = float(np.sum(p.eq_w * valid * loss) / wsum)
-        fw = p.eq_w * valid * (p.samples.kind == 0)
+        wv = lv.eq_w * valid
+        wsum = max(float(wv.sum()), 1e-12)
+        mean_loss = float(np.sum(wv * loss) / wsum)
+        fw = wv * ~lv.anchor
         frame_loss = float(np.sum(fw * loss) / max(float(fw.sum()), 1e-12))
         prior = p.prior(vel)[0]
-        return _Eval(
-            vel,
-            mean_loss + prior,
-            frame_loss,
-            mean_loss,
-            rho,
-            val[:, 1:],
-            valid,
-            points,
-            d,
-            scale,
-            wsum,
-        )
+        return _Eval(vel, mean_loss + prior, frame_loss, mean_loss, rho, val[:, 1:], valid, points,
+                     d, scale, wsum)  # fmt: skip
 
     def _solve_scale(self, p: _Problem, level: int, vel: np.ndarray, free, *, scale=None,
                      iterations: int | None = None) -> tuple[_Eval, int]:  # fmt: skip
@@ -576,10 +584,10 @@ class Tracker:
         if iterations is None:
             iterations = o.iterations if o.iterate else 1
         for _ in range(iterations):
-            w = p.eq_w * huber_weights(cur.rho, cur.scale, o.huber) * cur.valid
-            A = brightness_rows(
-                m, cur.mjdata, p.samples.bodies, cur.points, p.basis, p.cam1, cur.grad
-            )
+            lv = p.levels[level]
+            w = lv.eq_w * huber_weights(cur.rho, cur.scale, o.huber) * cur.valid
+            A = brightness_rows(m, cur.mjdata, lv.samples.bodies, cur.points, p.basis, p.cam1,
+                                cur.grad)  # fmt: skip
             cur.rows, cur.weights = A, w
             _, H, g = p.prior(cur.vel)
             step = solve_step(A, cur.rho, w, H * cur.wsum, g * cur.wsum, free)
@@ -639,7 +647,7 @@ class Tracker:
                 # weakly: it lies on a grid.
                 vel = self._seed(p, vel, np.flatnonzero(distal))
                 p = dataclasses.replace(p, r=vel, r_prior=vel, prior_c=0.01 * p.prior_c)
-            for level in range(len(p.templates)):
+            for level in range(len(p.levels)):
                 cur, it = self._solve_scale(p, level, vel, free)
                 vel = cur.vel
                 total += it
@@ -744,23 +752,18 @@ class Tracker:
         # 4. solve
         eq_w = equalising_weights(samples.groups) if o.equalize else np.ones(n)
         eq_w = eq_w * np.where(samples.kind == 1, o.anchor, 1.0)
+        # Shuffle once so that every stride of the rows is a fair sample of all parts.
+        order = np.random.default_rng([o.seed, frame, 2]).permutation(n)
+        samples = samples.subset(order)
+        levels = [
+            _Level.make(
+                samples, t[order], s1, eq_w[order], o.coarse_stride ** (len(sigmas) - 1 - i)
+            )
+            for i, (t, s1) in enumerate(zip(templates, stacks1, strict=True))
+        ]
         L, b, c, q_dof, symmetry = self._pose_priors(q_t, hidden)
-        prob = _Problem(
-            q_t,
-            basis,
-            r,
-            o.prior_decay * r,
-            samples,
-            templates,
-            stacks1,
-            cam1,
-            (o.lam / self.sigma) ** 2,
-            eq_w,
-            L,
-            b,
-            c,
-            q_dof,
-        )
+        prob = _Problem(q_t, basis, r, o.prior_decay * r, levels, cam1, (o.lam / self.sigma) ** 2,
+                        L, b, c, q_dof)  # fmt: skip
         proximal = o.proximal_first == "always" or (
             o.proximal_first == "auto" and prediction is None
         )
