@@ -272,7 +272,7 @@ def _demo(args) -> int:
     print(_summary(res))
     ev = evaluate(seq.model, res.arrays, load_npz(seq.truth_path(), "truth"))
     print(ev.summary())
-    # A contact sheet of the tracked outline over every 15th frame.
+    # A contact sheet of the tracked parts' outline over six frames.
     a = res.arrays
     picks = list(range(0, len(a["frames"]), max(1, len(a["frames"]) // 6)))[:6]
     tiles = [
@@ -281,6 +281,7 @@ def _demo(args) -> int:
             seq.model,
             a["qpos"][i],
             seq.camera_at(int(a["frames"][i])),
+            bodies=a["bodies"],
         )
         for i in picks
     ]

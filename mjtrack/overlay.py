@@ -22,7 +22,13 @@ def outline_mask(body: np.ndarray) -> np.ndarray:
 
 
 def draw_outline(
-    image: np.ndarray, model: BodyModel, qpos: np.ndarray, camera: Camera, *, colour=(255, 255, 255)
+    image: np.ndarray,
+    model: BodyModel,
+    qpos: np.ndarray,
+    camera: Camera,
+    *,
+    colour=(255, 255, 255),
+    bodies=None,
 ) -> np.ndarray:
     """An RGB copy of ``image`` with the outline of the model posed at ``qpos`` drawn on it.
 
@@ -35,6 +41,8 @@ def draw_outline(
         The pose, rad and m.
     camera : Camera
     colour : RGB triple
+    bodies : sequence of str, optional
+        Draw only these parts (a result's tracked bodies); all by default.
     """
     img = np.asarray(image)
     if img.dtype == np.uint16:
@@ -42,6 +50,9 @@ def draw_outline(
     if img.ndim == 2:
         img = np.repeat(img[..., None], 3, axis=2)
     img = np.ascontiguousarray(img[..., :3]).copy()
-    maps = RaycastMaps(model)(model.kinematics(qpos), camera)
-    img[outline_mask(maps.body)] = colour
+    body = RaycastMaps(model)(model.kinematics(qpos), camera).body
+    if bodies is not None:
+        keep = [model.body_names.index(b) for b in bodies]
+        body = np.where(np.isin(body, keep), body, -1)
+    img[outline_mask(body)] = colour
     return img

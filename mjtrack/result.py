@@ -15,6 +15,7 @@ fps            ()               frames per second
 joint_names    (nq,)            joint names, qpos order
 param_names    (k,)             the estimated parameters
 param_vel      (T, k)           estimated parameter velocities, per second
+bodies         (B,)             the parts whose pixels were used (the tracked parts)
 residual       (T,)             RMS brightness difference after convergence, grey levels
 iterations     (T,)             iterations
 cond           (T,)             condition number of the system

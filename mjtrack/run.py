@@ -137,6 +137,7 @@ def result_arrays(seq: Sequence, tr: Track, pset: ParamSet, settings: dict) -> d
         "fps": np.float64(seq.fps),
         "joint_names": np.array(model.joint_names),
         "param_names": np.array(pset.names),
+        "bodies": np.array([model.body_names[b] for b in pset.bodies]),
         "param_vel": tr.vel * seq.fps,
         "residual": np.array([lg.residual for lg in logs]),
         "iterations": np.array([lg.iterations for lg in logs], np.int64),
