@@ -790,8 +790,8 @@ class Tracker:
                 top = np.argsort(-np.abs(weakest))[:3]
                 names = ", ".join(self.params.names[i] for i in top)
                 self.warn(
-                    f"frame {frame}: condition number {cond:.3g} > {o.cond_warn:g}: "
-                    f"parameters {names} are nearly redundant here"
+                    f"frame {frame}: condition number {cond:.3g} > {o.cond_warn:g}: the image "
+                    f"barely constrains {names} here (hidden, or redundant with each other)"
                 )
                 self._warned_cond = True
         t3 = time.perf_counter()

@@ -140,7 +140,7 @@ def test_condition_number_flags_parameters_the_image_does_not_constrain(body_mod
     )
     _, v, log = t.step(0, q0, (img0, img1), (cam, cam), None, keys=(0, 1))
     assert log.cond > 1e6
-    assert len(warnings) == 1 and "left_elbow" in warnings[0]
+    assert len(warnings) == 1 and "left_elbow" in warnings[0] and "barely constrains" in warnings[0]
     assert v[2] == pytest.approx(0.0, abs=1e-9)  # with no support the joint does not move
 
 
