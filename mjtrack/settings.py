@@ -109,6 +109,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "tolerance": _number(0, 1),
         "lam": _number(0, 1e6),
         "prior_decay": _number(0, 1),
+        "decay_translation": _boolean,
         "sigma_rot": _number(0, 10, lo_open=True),
         "sigma_trans": _number(0, 10, lo_open=True),
         "predict": _boolean,

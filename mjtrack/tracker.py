@@ -41,8 +41,9 @@ from .solve import (
 from .symmetry import gait_period, joint_pairs, shifted
 
 STATUSES = ("ok", "degraded", "lost")
-#: Joints (by name ending) with a prior toward the neutral pose (see Tracker._pose_prior).
-WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll")
+#: Joints (by name ending) with a prior toward the neutral pose (see Tracker._pose_priors):
+#: rotations a side view sees mostly in depth, and the ankle, whose foot shows few pixels.
+WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle")
 STAGES = ("maps", "image", "solve", "integrate")
 
 
@@ -72,8 +73,10 @@ class TrackOptions:
         The regulariser lambda (5.2), grey levels: a deviation of sigma from the prediction costs
         as much as a residual of lambda grey levels on every pixel.
     prior_decay : float
-        The prior pulls toward the prediction times this: below 1, a velocity the image does
-        not confirm decays instead of carrying a past error forward.
+        For rotations, the prior pulls toward the prediction times this: below 1, a turning
+        rate the image does not confirm decays instead of carrying a past error forward.
+    decay_translation : bool
+        Decay translations too (a walker's speed persists, so by default they do not).
     sigma_rot, sigma_trans : float
         Expected deviation from the prediction: rad per frame and m per frame (the W of 5.2).
     predict : bool
@@ -132,6 +135,7 @@ class TrackOptions:
     tolerance: float = 1e-3
     lam: float = 0.5
     prior_decay: float = 0.8
+    decay_translation: bool = False
     sigma_rot: float = 0.05
     sigma_trans: float = 0.02
     predict: bool = True
@@ -387,12 +391,13 @@ class Tracker:
     def _pose_priors(self, q_t: np.ndarray, hidden: np.ndarray):
         """The pose prior rows for this frame; also says which symmetry prior is on.
 
-        - the weakly seen rotations (abduction, twist, lateral bend, root pitch and roll) toward
-          zero: they move mostly in depth in a side view, so where the image says little they
+        - the weakly seen rotations (abduction, twist, lateral bend, root pitch and roll, and
+          the ankle, whose foot shows few pixels) toward zero: where the image says little they
           would wander; where it does see them the image overrides the prior;
         - limbs of the far side that the camera does not see toward the near side's mirror
           image (the paper's Section 6.4): half a gait period earlier when the near side moves
-          periodically, at the same time otherwise; weighted by how hidden the far limb is.
+          periodically ("half-period"), at the same time ("copy"); weighted by how hidden the
+          far limb is.
         """
         o = self.options
         nv = self.model.nv
@@ -762,7 +767,8 @@ class Tracker:
             for i, (t, s1) in enumerate(zip(templates, stacks1, strict=True))
         ]
         L, b, c, q_dof, symmetry = self._pose_priors(q_t, hidden)
-        prob = _Problem(q_t, basis, r, o.prior_decay * r, levels, cam1, (o.lam / self.sigma) ** 2,
+        decay = np.where(self.params.angular | o.decay_translation, o.prior_decay, 1.0)
+        prob = _Problem(q_t, basis, r, decay * r, levels, cam1, (o.lam / self.sigma) ** 2,
                         L, b, c, q_dof)  # fmt: skip
         proximal = o.proximal_first == "always" or (
             o.proximal_first == "auto" and prediction is None
