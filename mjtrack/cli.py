@@ -1,4 +1,4 @@
-"""The ``mjtrack`` command line: demo, synth, run, eval, overlay.
+"""The ``mjtrack`` command line: demo, synth, run, eval, overlay, animate, plot, export.
 
 The project's own errors are printed as ``error: <message>`` (one line) with exit status 2.
 """
@@ -89,10 +89,41 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("result", type=Path)
     e.add_argument("truth", type=Path)
 
-    o = sub.add_parser("overlay", help="draw the model's outline over a frame")
+    o = sub.add_parser("overlay", help="draw the model's outline over the frames")
     o.add_argument("seq", type=Path)
-    o.add_argument("--frame", type=int, default=None, help="frame (default: the start frame)")
-    o.add_argument("-o", "--output", type=Path, default=None, help="PNG (seq/overlay_NNNNNN.png)")
+    o.add_argument("--result", type=Path, default=None,
+                   help="a result: outline every tracked frame (video, and --sheet)")  # fmt: skip
+    o.add_argument("--frame", type=int, default=None, help="without --result: the frame "
+                   "to draw the settings' start pose over (default: the start frame)")  # fmt: skip
+    o.add_argument("-o", "--output", type=Path, default=None,
+                   help="PNG (without --result) or .mp4/.gif (with it)")  # fmt: skip
+    o.add_argument("--sheet", type=Path, default=None, help="contact sheet PNG of every Nth frame")
+    o.add_argument("--every", type=_positive_int, default=10, help="N for --sheet")
+    quiet(o)
+
+    a = sub.add_parser("animate", help="replay a result on the model as MP4 or GIF")
+    a.add_argument("result", type=Path)
+    a.add_argument("-o", "--output", type=Path, default=None, help="anim.mp4 (or .gif)")
+    a.add_argument("--mirror", default="auto", choices=("auto", "half-period", "copy", "none"),
+                   help="how the untracked far-side limbs move")  # fmt: skip
+    a.add_argument("--view", default="side", choices=("side", "front", "orbit"))
+    a.add_argument("--size", type=_size, default=(480, 360))
+    quiet(a)
+
+    pl = sub.add_parser("plot", help="plot joint angles, root path, residual, condition number")
+    pl.add_argument("result", type=Path)
+    pl.add_argument("-o", "--output", type=Path, default=None, help="PNG (beside the result)")
+    pl.add_argument("--truth", type=Path, default=None, help="truth.npz to draw beside")
+    pl.add_argument("--size", type=_size, default=(1200, 900))
+
+    x = sub.add_parser("export", help="write a result as BVH or CSV")
+    x.add_argument("result", type=Path)
+    x.add_argument("-o", "--output", type=Path, required=True, help="motion.bvh or motion.csv")
+    x.add_argument("--format", choices=("bvh", "csv"), default=None, help="default: by suffix")
+    x.add_argument("--smooth", type=int, nargs="?", const=9, default=0, metavar="WINDOW",
+                   help="Savitzky-Golay filter over WINDOW frames (odd, default 9)")  # fmt: skip
+    x.add_argument("--mirror", default="none", choices=("auto", "half-period", "copy", "none"),
+                   help="complete the untracked far side first")  # fmt: skip
     return p
 
 
@@ -222,16 +253,99 @@ def _overlay(args) -> int:
     from .sequence import Sequence
 
     seq = Sequence(args.seq)
-    frame = seq.start if args.frame is None else args.frame
-    if frame not in seq.frames:
-        raise MjtrackError(
-            f"--frame {frame}: not a frame of {seq.folder} "
-            f"(frames {seq.frames[0]} to {seq.frames[-1]})"
+    if args.result is None:
+        frame = seq.start if args.frame is None else args.frame
+        if frame not in seq.frames:
+            raise MjtrackError(
+                f"--frame {frame}: not a frame of {seq.folder} "
+                f"(frames {seq.frames[0]} to {seq.frames[-1]})"
+            )
+        if args.sheet is not None:
+            raise MjtrackError("--sheet needs --result")
+        img = draw_outline(seq.source.read(frame), seq.model, seq.q0, seq.camera_at(frame))
+        out = args.output or seq.folder / f"overlay_{frame:06d}.png"
+        write_image(out, img)
+        print(f"wrote {out} (the start pose of {seq.settings_path.name} over frame {frame})")
+        return 0
+    from .camera import Camera
+    from .progress import Progress
+    from .result import load_npz, model_of
+    from .video import contact_sheet, write_video
+
+    res = load_npz(args.result, "result")
+    model = model_of(res)
+    frames = [int(f) for f in res["frames"]]
+    missing = [f for f in frames if f not in seq.frames]
+    if missing:
+        raise MjtrackError(f"{args.result}: frame {missing[0]} is not in {seq.folder}")
+    w, h = (int(v) for v in res["camera_size"])
+    focal = float(res["camera_focal"])
+
+    def drawn(i):
+        cam = Camera(w, h, focal, res["camera_pos"][i], res["camera_rot"][i])
+        return draw_outline(
+            seq.source.read(frames[i]), model, res["qpos"][i], cam, bodies=res["bodies"]
         )
-    img = draw_outline(seq.source.read(frame), seq.model, seq.q0, seq.camera_at(frame))
-    out = args.output or seq.folder / f"overlay_{frame:06d}.png"
-    write_image(out, img)
-    print(f"wrote {out} (the start pose of {seq.settings_path.name} over frame {frame})")
+
+    bar = Progress("overlay", len(frames), _stream(args))
+
+    def video_frames():
+        for i in range(len(frames)):
+            yield drawn(i)
+            bar.update()
+
+    out = args.output or args.result.with_name(args.result.stem + "_overlay.mp4")
+    n = write_video(out, video_frames(), float(res["fps"]))
+    bar.close()
+    print(f"wrote {out} ({n} frames)")
+    if args.sheet is not None:
+        picks = list(range(0, len(frames), args.every))
+        sheet = contact_sheet(
+            [drawn(i) for i in picks], labels=[f"frame {frames[i]}" for i in picks]
+        )
+        write_image(args.sheet, sheet)
+        print(f"wrote {args.sheet} ({len(picks)} frames, every {args.every})")
+    return 0
+
+
+def _animate(args) -> int:
+    from .animate import animate
+    from .progress import Progress
+    from .result import load_npz
+
+    res = load_npz(args.result, "result")
+    out = args.output or args.result.with_name(args.result.stem + "_anim.mp4")
+    bar = Progress("animate", len(res["frames"]), _stream(args))
+    n, mode = animate(res, out, mirror=args.mirror, view=args.view, width=args.size[0],
+                      height=args.size[1], progress=bar.update)  # fmt: skip
+    bar.close()
+    print(f"mirror: {mode}")
+    print(f"wrote {out} ({n} frames, {n / float(res['fps']):.2f} s)")
+    return 0
+
+
+def _plot(args) -> int:
+    from .plot import plot_result
+    from .result import load_npz
+
+    res = load_npz(args.result, "result")
+    truth = load_npz(args.truth, "truth") if args.truth else None
+    out = args.output or args.result.with_suffix(".png")
+    plot_result(res, out, truth=truth, width=args.size[0], height=args.size[1])
+    print(f"wrote {out}")
+    return 0
+
+
+def _export(args) -> int:
+    from .export import export
+    from .result import load_npz
+
+    res = load_npz(args.result, "result")
+    fmt = export(res, args.output, fmt=args.format, smooth_window=args.smooth, mirror=args.mirror)
+    smoothed = f", smoothed over {args.smooth} frames" if args.smooth else ""
+    print(
+        f"wrote {args.output} ({fmt.upper()}, {len(res['frames'])} frames at {float(res['fps']):g} fps{smoothed})"
+    )
     return 0
 
 
@@ -292,7 +406,16 @@ def _demo(args) -> int:
     return 0
 
 
-_COMMANDS = {"demo": _demo, "synth": _synth, "run": _run, "eval": _eval, "overlay": _overlay}
+_COMMANDS = {
+    "demo": _demo,
+    "synth": _synth,
+    "run": _run,
+    "eval": _eval,
+    "overlay": _overlay,
+    "animate": _animate,
+    "plot": _plot,
+    "export": _export,
+}
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

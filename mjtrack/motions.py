@@ -110,11 +110,13 @@ def _plant_feet(
     dt: float,
     ground=lambda x: np.zeros_like(x),
     smooth: float = 0.0,
+    smooth_speed: float = 0.0,
 ) -> np.ndarray:
     """Set the root path so the stance foot does not slide and the lower foot is on the ground.
 
     The stance foot is the lower one (relative to the pelvis). The pelvis moves forward at the
-    speed the stance foot moves backward; its height puts the stance sole on ``ground(x)``.
+    speed the stance foot moves backward (smoothed over ``smooth_speed`` s); its height puts
+    the stance sole on ``ground(x)`` (smoothed over ``smooth`` s).
     """
     ix, iy, iz = (
         model.model.jnt_qposadr[model.joint_id(n)] for n in ("root_x", "root_y", "root_z")
@@ -134,7 +136,11 @@ def _plant_feet(
     i = np.arange(1, T)
     speed[1:] = -(fwd[i, stance[1:]] - fwd[i - 1, stance[1:]]) / dt
     speed[0] = speed[1] if T > 1 else 0.0
+    # The no-slip speed stops at each change of stance foot; a walker's body does not. Smooth
+    # it over about a third of a step (the feet slide a little at the change).
     speed = np.maximum(speed, 0.0)
+    if smooth_speed > 0 and T > 1:
+        speed = _gaussian_smooth(speed, smooth_speed / dt)
     step = speed * dt
     xy = np.zeros((T, 2))
     xy[1:] = np.cumsum(step[1:, None] * heading[1:], axis=0)
@@ -216,7 +222,7 @@ def generate(model: BodyModel, name: str, *, frames: int, fps: float) -> Motion:
         edge = 0.6
         top = STAIR_RISE * STAIR_STEPS
         props["stairs"] = (edge, top)
-        qpos = _plant_feet(model, qpos, yaw, dt, lambda x: stairs_height(x, edge, top), 0.12)
+        qpos = _plant_feet(model, qpos, yaw, dt, lambda x: stairs_height(x, edge, top), 0.12, 0.18)
     elif name == "chair":
         qpos = _plant_chair(model, qpos)
         seated = qpos[np.argmax(joints["right_knee"])]
@@ -229,7 +235,7 @@ def generate(model: BodyModel, name: str, *, frames: int, fps: float) -> Motion:
             float(min(hip[2], knee[2]) - radius),
         )
     else:
-        qpos = _plant_feet(model, qpos, yaw, dt)
+        qpos = _plant_feet(model, qpos, yaw, dt, smooth_speed=0.18)
     mirror = "copy" if name == "chair" else "auto"
     adr = [model.model.jnt_qposadr[model.joint_id(n)] for n in ("root_x", "root_y", "root_z")]
     profile = "walk" if name == "walk" else name

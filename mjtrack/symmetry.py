@@ -72,3 +72,68 @@ def shifted(series: np.ndarray, t: float) -> np.ndarray:
     if len(series) == 1:
         return series[0]
     return (1 - f) * series[i] + f * series[i + 1]
+
+
+MIRROR_MODES = ("auto", "half-period", "copy", "none")
+
+
+def complete_sides(
+    joint_names, qpos_adr, qpos: np.ndarray, estimated, near: str, mode: str, fps: float
+) -> tuple[np.ndarray, str, float | None]:
+    """Fill the far side's joints that were not estimated from the near side's (Section 6.4).
+
+    Parameters
+    ----------
+    joint_names : sequence of str
+    qpos_adr : mapping of joint name to its qpos index
+    qpos : (T, nq) ndarray
+        The series, rad and m.
+    estimated : collection of str
+        Joints whose values were estimated (these are kept).
+    near : {"left", "right"}
+        The tracked (camera) side.
+    mode : {"auto", "half-period", "copy", "none"}
+        "half-period": the far side replays the near side half a gait period later (walking);
+        "copy": it moves alike (standing up); "auto": half-period when the near side's
+        series is periodic, else copy.
+    fps : float
+
+    Returns
+    -------
+    qpos : (T, nq) ndarray
+        The completed series.
+    mode : str
+        The mode used ("half-period", "copy" or "none").
+    period : float or None
+        The gait period, s, when half-period.
+    """
+    if mode not in MIRROR_MODES:
+        from .errors import unknown_name
+
+        raise unknown_name("mirror mode", mode, MIRROR_MODES, where="--mirror")
+    out = np.array(qpos, float, copy=True)
+    pairs = [
+        (f, n) for f, n in joint_pairs(joint_names, near) if f not in estimated and n in estimated
+    ]
+    if mode == "none" or not pairs:
+        return out, "none", None
+    near_series = out[:, [qpos_adr[n] for _, n in pairs]]
+    period = None
+    if mode in ("auto", "half-period"):
+        period = gait_period(near_series, min_lag=max(2, int(0.4 * fps)), max_lag=int(2.5 * fps))
+        if period is None and mode == "half-period":
+            from .errors import MjtrackError
+
+            raise MjtrackError("--mirror half-period: the tracked limbs' motion shows no period")
+    used = "half-period" if period else "copy"
+    T = len(out)
+    for far, near_name in pairs:
+        src = out[:, qpos_adr[near_name]]
+        if used == "copy":
+            out[:, qpos_adr[far]] = src
+        else:
+            # far(t) = near(t - P/2), reaching half a period the other way at the start.
+            t = np.arange(T, dtype=float)
+            lagged = np.where(t - period / 2 >= 0, t - period / 2, t + period / 2)
+            out[:, qpos_adr[far]] = np.interp(lagged, np.arange(T), src)
+    return out, used, (period / fps if period else None)
