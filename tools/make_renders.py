@@ -2,8 +2,10 @@
 
     python tools/make_renders.py
 
-Runs the demo (a synthetic walk, tracked with the paper's six parameters, and with `full`) in a
-scratch folder and keeps its contact sheets of the tracked outline.
+Synthesises a 90-frame walk, tracks it with the paper's six parameters and with all 27
+(`full`), and keeps: the tracked outline over the frames (contact sheets), the re-animation of
+the six-parameter result with the far side mirrored half a period (GIF), and a plot of the
+series against the truth.
 """
 
 from __future__ import annotations
@@ -19,19 +21,32 @@ from mjtrack.cli import main as mjtrack
 RENDERS = Path(__file__).resolve().parents[1] / "renders"
 
 
+def run(*argv: str) -> None:
+    status = mjtrack(list(argv))
+    if status:
+        raise SystemExit(status)
+
+
+def to_jpeg(png: Path, out: Path) -> None:
+    cv2.imwrite(str(out), cv2.imread(str(png)), [cv2.IMWRITE_JPEG_QUALITY, 85])
+
+
 def main() -> int:
     RENDERS.mkdir(exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
+        seq = Path(tmp) / "walk"
+        run("synth", str(seq), "--motion", "walk", "--frames", "90", "-q")
         for params in ("walk", "full"):
-            out = Path(tmp) / params
-            status = mjtrack(
-                ["demo", "--out", str(out), "--frames", "90", "--params", params, "-q"]
-            )
-            if status:
-                return status
-            img = cv2.imread(str(out / "overlay_sheet.png"))
-            cv2.imwrite(str(RENDERS / f"demo_{params}_overlay_sheet.jpg"), img,
-                        [cv2.IMWRITE_JPEG_QUALITY, 85])  # fmt: skip
+            result = Path(tmp) / f"{params}.npz"
+            run("run", str(seq), "-o", str(result), "--params", params, "-q")
+            sheet = Path(tmp) / f"{params}_sheet.png"
+            run("overlay", str(seq), "--result", str(result), "-o", str(Path(tmp) / "o.mp4"),
+                "--sheet", str(sheet), "--every", "15", "-q")  # fmt: skip
+            to_jpeg(sheet, RENDERS / f"overlay_sheet_{params}.jpg")
+        result = Path(tmp) / "walk.npz"
+        run("animate", str(result), "-o", str(RENDERS / "animation.gif"), "--size", "240x180", "-q")
+        run("plot", str(result), "-o", str(RENDERS / "plot.png"), "--truth", str(seq / "truth.npz"),
+            "--size", "1000x750")  # fmt: skip
     for p in sorted(RENDERS.iterdir()):
         print(f"{p.relative_to(RENDERS.parent)}  {p.stat().st_size / 1e3:.0f} kB")
     return 0
