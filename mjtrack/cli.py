@@ -75,6 +75,8 @@ def _parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--distance", type=float, default=3.0, help="camera distance, m")
     s.add_argument("--params", default=None, help="profile the settings name")
+    s.add_argument("--vanish", type=int, default=None, metavar="N",
+                   help="the person is gone from frame N on (to test lost tracking)")  # fmt: skip
     quiet(s)
 
     r = sub.add_parser("run", help="track a sequence folder")
@@ -83,6 +85,12 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--params", default=None, help="profile or comma-separated joints")
     r.add_argument("--start", type=int, default=None, help="start frame")
     r.add_argument("--direction", choices=("forward", "backward", "both"), default=None)
+    r.add_argument("--on-lost", choices=("continue", "stop"), default="continue",
+                   help="when tracking is lost: go on (frames marked lost) or stop there")  # fmt: skip
+    r.add_argument("--checkpoint-every", type=_positive_int, default=50, metavar="N",
+                   help="write a checkpoint every N frames (beside the result)")  # fmt: skip
+    r.add_argument("--resume", action="store_true",
+                   help="continue from the checkpoint of an interrupted run")  # fmt: skip
     quiet(r)
 
     e = sub.add_parser("eval", help="accuracy of a result against ground truth")
@@ -166,6 +174,7 @@ def _synth(args) -> int:
         seed=args.seed,
         distance=args.distance,
         profile=args.params,
+        vanish=args.vanish,
         progress=bar.update,
         **kw,
     )
@@ -174,7 +183,8 @@ def _synth(args) -> int:
     return 0
 
 
-def _track(seq_path: Path, out: Path, *, params=None, start=None, direction=None, stream=None):
+def _track(seq_path: Path, out: Path, *, stream=None, **kw):
+    """Track a sequence and write the result (also when interrupted: a partial result)."""
     from .progress import Progress
     from .run import run_sequence, write_result
     from .sequence import Sequence
@@ -182,18 +192,7 @@ def _track(seq_path: Path, out: Path, *, params=None, start=None, direction=None
     seq = Sequence(seq_path)
     bar = Progress("track", len(seq.frames) - 1, stream)
     warnings = []
-
-    def warn(msg):
-        warnings.append(msg)
-
-    res = run_sequence(
-        seq,
-        params=params,
-        start=start,
-        direction=direction,
-        warn=warn,
-        on_frame=lambda log: bar.update(),
-    )
+    res = run_sequence(seq, warn=warnings.append, on_frame=lambda log: bar.update(), **kw)
     bar.close()
     write_result(out, res.arrays)
     for w in warnings:
@@ -218,21 +217,24 @@ def _summary(res) -> str:
         + ", ".join(f"{n} {v:.2f}" for n, v in zip(a["stage_names"], stage, strict=True)),
     ]
     if len(lost):
-        lines.append(f"tracking lost from frame {a['frames'][lost[0]]}")
+        lines.append(f"tracking lost from frame {a['frames'][lost[0]]}"
+                     + (" (stopped there)" if bool(a["partial"]) else ""))  # fmt: skip
     return "\n".join(lines)
 
 
 def _run(args) -> int:
     out = args.output or args.seq / "result.npz"
-    seq, res = _track(
-        args.seq,
-        out,
-        params=args.params,
-        start=args.start,
-        direction=args.direction,
-        stream=_stream(args),
-    )
+    checkpoint = out.with_name(out.stem + ".checkpoint.npz")
+    seq, res = _track(args.seq, out, params=args.params, start=args.start,
+                      direction=args.direction, on_lost=args.on_lost, checkpoint=checkpoint,
+                      checkpoint_every=args.checkpoint_every, resume=args.resume,
+                      stream=_stream(args))  # fmt: skip
     print(_summary(res))
+    if res.track.partial and not any(lg.status == "lost" for lg in res.track.logs):
+        print(f"error: interrupted: wrote a partial result ({len(res.track.frames)} frames) to "
+              f"{out}; mjtrack run {args.seq} --resume continues", file=sys.stderr)  # fmt: skip
+        return 130
+    checkpoint.unlink(missing_ok=True)
     print(f"wrote {out}")
     return 0
 
@@ -376,6 +378,7 @@ def _demo(args) -> int:
             distance=3.0,
             params=args.params,
             quiet=args.quiet,
+            vanish=None,
         )
     )
     print(

@@ -7,6 +7,7 @@ key            shape            meaning
 ============== ================ ===================================================
 schema         ()               schema version (int)
 kind           ()               "result"
+partial        ()               true when tracking was interrupted or stopped early
 qpos           (T, nq)          pose per frame, rad and m
 qvel           (T, nv)          joint velocity from each frame to the next, rad/s and m/s
                                 (zero in the last frame)
@@ -19,7 +20,9 @@ bodies         (B,)             the parts whose pixels were used (the tracked pa
 residual       (T,)             RMS brightness difference after convergence, grey levels
 iterations     (T,)             iterations
 cond           (T,)             condition number of the system
-status         (T,)             "ok", "degraded" or "lost" (the start frame is "ok")
+status         (T,)             "ok", "degraded" or "lost" (the start frame is "ok"); once
+                                lost, the rest of that run is lost
+support        (T,)             how well the image supports the model, 0 to 1
 ms             (T,)             time per frame, ms
 stage_ms       (T, 4)           time per stage, ms (stage_names)
 stage_names    (4,)             maps, image, solve, integrate
@@ -53,17 +56,20 @@ SCHEMA_VERSION = 1
 RESULT_KEYS = (
     "schema",
     "kind",
+    "partial",
     "qpos",
     "qvel",
     "frames",
     "fps",
     "joint_names",
     "param_names",
+    "bodies",
     "param_vel",
     "residual",
     "iterations",
     "cond",
     "status",
+    "support",
     "ms",
     "stage_ms",
     "stage_names",

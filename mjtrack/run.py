@@ -13,8 +13,9 @@ from .io import write_npz
 from .params import ParamSet, resolve
 from .result import SCHEMA_VERSION, keypoint_series
 from .sequence import Sequence
+from .series import Series, Track, load_checkpoint
 from .settings import format_settings
-from .tracker import STAGES, FrameLog, Track, Tracker, track
+from .tracker import STAGES, FrameLog, Tracker
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,6 +37,10 @@ def run_sequence(
     warn: Callable[[str], None] | None = None,
     on_frame: Callable[[FrameLog], None] | None = None,
     frames: list[int] | None = None,
+    on_lost: str = "continue",
+    checkpoint: Path | None = None,
+    checkpoint_every: int = 50,
+    resume: bool = False,
 ) -> RunResult:
     """Track ``seq``; the arguments override its settings.
 
@@ -55,6 +60,15 @@ def run_sequence(
         Called with each frame's log.
     frames : list of int, optional
         Track only these frames (default: all of the sequence).
+    on_lost : {"continue", "stop"}
+        When tracking is lost, go on or stop there (the result says which frames are lost).
+    checkpoint : Path, optional
+        Write the state here every ``checkpoint_every`` frames (atomically); removed at the end.
+    resume : bool
+        Continue from ``checkpoint`` (made with the same settings) instead of from the start.
+
+    A KeyboardInterrupt stops tracking cleanly: the result holds the frames done and says it is
+    partial (``partial`` is true).
     """
     ts = seq.track_settings
     where = f"{seq.settings_path}: [track]"
@@ -85,22 +99,42 @@ def run_sequence(
     opts = seq.track_options(**(options or {}))
     tracker = Tracker(seq.model, pset, options=opts, warn=warn, fps=seq.fps)
     frames = seq.frames if frames is None else frames
-    tr = track(
-        tracker,
-        frames,
-        seq.load,
-        seq.camera_at,
-        q0,
-        start=start,
-        direction=direction,
-        on_frame=on_frame,
-    )
+    series = Series(tracker, frames, seq.load, seq.camera_at, q0, start=start,
+                    direction=direction, on_lost=on_lost)  # fmt: skip
+    fingerprint = _fingerprint(seq, spec, start, direction, opts, frames, on_lost)
+    if resume:
+        if checkpoint is None or not checkpoint.exists():
+            raise MjtrackError(f"--resume: no checkpoint {checkpoint} to resume from")
+        data = load_checkpoint(checkpoint)
+        if str(data.get("fingerprint", "")) != fingerprint:
+            raise MjtrackError(f"{checkpoint}: made with other settings or frames; remove it, "
+                               "or run without --resume")  # fmt: skip
+        series.restore(data)
+    save = None
+    if checkpoint is not None:
+
+        def save(s: Series) -> None:
+            write_npz(checkpoint, {**s.state(), "fingerprint": np.str_(fingerprint)},
+                      allow_nonfinite=("log_float",))  # fmt: skip
+
+    tr = series.run(on_frame=on_frame, checkpoint=save, every=checkpoint_every)
     if not np.all(np.isfinite(tr.qpos)):
         raise MjtrackError(f"{seq.folder}: tracking produced non-finite poses")
     settings = dict(seq.settings)
     settings["track"] = {**ts, "params": spec, "start": start, "direction": direction, "side": side}
     arrays = result_arrays(seq, tr, pset, settings)
     return RunResult(tr, pset, arrays)
+
+
+def _fingerprint(seq: Sequence, spec, start, direction, opts, frames, on_lost) -> str:
+    """A digest of everything a run's result depends on (a checkpoint must match it)."""
+    import hashlib
+
+    from . import __version__
+
+    text = repr((__version__, seq.settings, spec, start, direction, dataclasses.asdict(opts),
+                 list(frames), on_lost, seq.model.xml))  # fmt: skip
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _truth_pose(seq: Sequence, frame: int, warn) -> np.ndarray:
@@ -131,6 +165,7 @@ def result_arrays(seq: Sequence, tr: Track, pset: ParamSet, settings: dict) -> d
     return {
         "schema": np.int64(SCHEMA_VERSION),
         "kind": np.str_("result"),
+        "partial": np.bool_(tr.partial),
         "qpos": tr.qpos,
         "qvel": qvel,
         "frames": tr.frames.astype(np.int64),
@@ -143,6 +178,7 @@ def result_arrays(seq: Sequence, tr: Track, pset: ParamSet, settings: dict) -> d
         "iterations": np.array([lg.iterations for lg in logs], np.int64),
         "cond": np.array([lg.cond for lg in logs]),
         "status": np.array([lg.status for lg in logs]),
+        "support": np.array([lg.support for lg in logs]),
         "ms": np.array([lg.ms for lg in logs]),
         "stage_ms": np.array([[lg.stages[s] for s in STAGES] for lg in logs]),
         "stage_names": np.array(STAGES),

@@ -177,6 +177,7 @@ def synthesise(
     azimuth: float | None = None,
     elevation: float = 8.0,
     profile: str | None = None,
+    vanish: int | None = None,
     progress=None,
 ) -> Path:
     """Render a synthetic sequence folder with its settings, camera track and ground truth.
@@ -203,6 +204,9 @@ def synthesise(
         motion's (:data:`mjtrack.motions.CAMERA_AZIMUTH`).
     profile : str, optional
         The parameter profile the settings name (the motion's paper profile by default).
+    vanish : int, optional
+        From this frame on the person is gone and the frames show the scene alone (to test
+        that tracking reports itself lost); the truth keeps the motion.
     progress : callable, optional
         Called with the number of frames written so far.
     """
@@ -239,6 +243,8 @@ def synthesise(
     with SceneRenderer(scene, width, height, shadows=False) as renderer:
         for i, (q, cam) in enumerate(zip(mot.qpos, cams, strict=True)):
             data.qpos[:] = q
+            if vanish is not None and i >= vanish:
+                data.qpos[model.model.jnt_qposadr[model.joint_id("root_z")]] = -50.0
             mujoco.mj_kinematics(scene, data)
             img = renderer.render(data, cam)
             if noise > 0:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -93,6 +93,9 @@ class TrackOptions:
         A residual this many times its running level counts as a jump.
     residual_floor : float
         The running level is at least this, grey levels (a still scene has zero residual).
+    degraded_support, lost_support, lost_frames : float, float, int
+        A frame whose support (FrameLog.support) is below ``degraded_support`` is degraded;
+        below ``lost_support`` for ``lost_frames`` frames in a row, tracking is lost.
     maps : str
         "raycast" (mj_multiRay) or "render" (one OpenGL pass).
     cond_warn : float
@@ -145,6 +148,9 @@ class TrackOptions:
     proximal_first: str = "auto"
     jump: float = 2.5
     residual_floor: float = 2.0
+    degraded_support: float = 0.5
+    lost_support: float = 0.3
+    lost_frames: int = 3
     maps: str = "raycast"
     cond_warn: float = 1e4
     pose_prior: float = 2.0
@@ -187,6 +193,9 @@ class FrameLog:
         The proximal-first solve was used.
     stages : dict of str to float
         Milliseconds per stage.
+    support : float
+        How well the image supports the model, 0 to 1: the correlation of the start frame's
+        surface pattern with the image where the model shows it now.
     """
 
     frame: int
@@ -199,6 +208,7 @@ class FrameLog:
     clipped: bool
     proximal: bool
     stages: dict
+    support: float = 1.0
 
 
 @dataclasses.dataclass
@@ -285,6 +295,7 @@ class _Eval:
     rho: np.ndarray
     grad: np.ndarray
     valid: np.ndarray
+    value: np.ndarray  # brightness of frame t+1 at the moved points
     points: np.ndarray
     mjdata: mujoco.MjData
     scale: np.ndarray  # robust scale per row
@@ -363,9 +374,74 @@ class Tracker:
         self._ref = None
         self._residual_level: list[float] = []
         self._history: list[np.ndarray] = []
+        self.lost = False
+        self._low_support = 0  # frames in a row with too little support
         if image is not None:
             self._history.append(q.copy())
             self.set_reference(image, q, camera)
+
+    def state(self) -> dict:
+        """What a run has learnt so far (levels, history, lost), to checkpoint and resume."""
+        return {
+            "residual_level": np.array(self._residual_level, float),
+            "history": np.array(self._history, float).reshape(len(self._history), self.model.nq),
+            "lost": np.bool_(self.lost),
+            "low_support": np.int64(self._low_support),
+            "warned_cond": np.bool_(self._warned_cond),
+        }
+
+    def restore(self, state: dict) -> None:
+        """Continue a run from :meth:`state` (after :meth:`begin` with the run's start frame)."""
+        self._residual_level = [float(x) for x in state["residual_level"]]
+        self._history = [np.array(q) for q in state["history"]]
+        self.lost = bool(state["lost"])
+        self._low_support = int(state["low_support"])
+        self._warned_cond = bool(state["warned_cond"])
+
+    def _support(self, p: _Problem, cur: _Eval) -> float:
+        """How well the image supports the model here (see FrameLog.support).
+
+        The anchor rows hold the start frame's surface pattern: where the model covers the
+        person, the image there correlates with it (normalised cross-correlation per part, the
+        parts weighted by their rows); where the person has gone, or the model has slipped
+        off them, it does not. Without anchors the support is taken as full.
+        """
+        lv = p.levels[-1]
+        rows = lv.anchor & cur.valid
+        if not rows.any():
+            return 1.0
+        template = lv.template[rows]
+        value = cur.value[rows]
+        groups = lv.samples.groups[rows]
+        _, g = np.unique(groups, return_inverse=True)
+        n = np.bincount(g).astype(float)
+        ct = template - (np.bincount(g, template) / n)[g]
+        cv = value - (np.bincount(g, value) / n)[g]
+        denom = np.sqrt(np.bincount(g, ct * ct) * np.bincount(g, cv * cv)) + 1e-9
+        ncc = np.bincount(g, ct * cv) / denom
+        seen = float(np.mean(cur.valid[lv.anchor]))
+        return float(np.sum(np.clip(ncc, 0, 1) * n) / n.sum()) * seen
+
+    def _status(self, residual, level, support, cond, clipped, q_next) -> str:
+        """ok, degraded or lost, from the residual against its running level, the support,
+        the condition number and joint-range hits; once lost, a run stays lost."""
+        o = self.options
+        if self.lost or not math.isfinite(residual) or not np.all(np.isfinite(q_next)):
+            self.lost = True
+            return "lost"
+        if support < o.lost_support:
+            self._low_support += 1
+            if self._low_support >= o.lost_frames:
+                self.lost = True
+                return "lost"
+            return "degraded"
+        self._low_support = 0
+        jumped = level is not None and residual > o.jump * level
+        if jumped or support < o.degraded_support or cond > o.cond_warn or clipped:
+            return "degraded"
+        # Only frames that are fine feed the running levels.
+        self._residual_level.append(residual)
+        return "ok"
 
     def _hidden(self, maps, data: mujoco.MjData, camera: Camera) -> np.ndarray:
         """(nbody,) how hidden each body is in frame t: 1 - its pixels / its unhidden area."""
@@ -576,8 +652,8 @@ class Tracker:
         fw = wv * ~lv.anchor
         frame_loss = float(np.sum(fw * loss) / max(float(fw.sum()), 1e-12))
         prior = p.prior(vel)[0]
-        return _Eval(vel, mean_loss + prior, frame_loss, mean_loss, rho, val[:, 1:], valid, points,
-                     d, scale, wsum)  # fmt: skip
+        return _Eval(vel, mean_loss + prior, frame_loss, mean_loss, rho, val[:, 1:], valid,
+                     val[:, 0], points, d, scale, wsum)  # fmt: skip
 
     def _solve_scale(self, p: _Problem, level: int, vel: np.ndarray, free, *, scale=None,
                      iterations: int | None = None) -> tuple[_Eval, int]:  # fmt: skip
@@ -720,6 +796,7 @@ class Tracker:
         stages["maps"] = t1 - t0
         n = len(samples)
         if n < max(3 * k, 20):
+            self.lost = True
             q_next = q_t.copy()
             mujoco.mj_integratePos(self.model.model, q_next, basis @ r, 1.0)
             self.model.clip_to_range(q_next)
@@ -810,14 +887,9 @@ class Tracker:
             dq = np.empty(self.model.nv)
             mujoco.mj_differentiatePos(self.model.model, dq, 1.0, q_t, q_next)
             vel = np.linalg.lstsq(basis, dq, rcond=None)[0]
-        if math.isfinite(residual):
-            self._residual_level.append(residual)
         self._history.append(q_next.copy())
-        status = "ok"
-        if not math.isfinite(residual) or not np.all(np.isfinite(q_next)):
-            status = "lost"
-        elif level is not None and residual > o.jump * level:
-            status = "degraded"
+        support = self._support(prob, cur)
+        status = self._status(residual, level, support, cond, clipped, q_next)
         t4 = time.perf_counter()
         stages["integrate"] = t4 - t3
         log = FrameLog(
@@ -831,6 +903,7 @@ class Tracker:
             clipped=clipped,
             proximal=proximal,
             stages={s: v * 1e3 for s, v in stages.items()},
+            support=support,
         )
         return q_next, vel, log
 
@@ -853,99 +926,3 @@ def _photometric_residual(value, template, groups, valid, lo=0.5, hi=2.0):
     cov = np.bincount(g, w * ct * cv)
     gain = np.clip(cov / var, lo, hi)
     return cv - gain[g] * ct
-
-
-@dataclasses.dataclass(frozen=True)
-class Track:
-    """A tracked series in frame order.
-
-    Attributes
-    ----------
-    frames : (T,) ndarray of int
-    qpos : (T, nq) ndarray
-        Pose per frame, rad and m.
-    vel : (T, k) ndarray
-        Parameter velocity from each frame to the next, per frame (zero for the last).
-    logs : tuple of FrameLog
-        One per frame (the start frame's is a placeholder with status "ok").
-    """
-
-    frames: np.ndarray
-    qpos: np.ndarray
-    vel: np.ndarray
-    logs: tuple
-
-
-def track(
-    tracker: Tracker,
-    frames: Sequence[int],
-    load: Callable[[int], np.ndarray],
-    camera_at: Callable[[int], Camera],
-    q0: np.ndarray,
-    *,
-    start: int,
-    direction: str = "forward",
-    on_frame: Callable[[FrameLog], None] | None = None,
-) -> Track:
-    """Track from the start frame forward, backward or both (6.3), joined into one series.
-
-    Parameters
-    ----------
-    tracker : Tracker
-    frames : sequence of int
-        The frame indices available, ascending.
-    load : callable
-        Frame index to grey image (H, W) float32.
-    camera_at : callable
-        Frame index to Camera.
-    q0 : (nq,) ndarray
-        Pose in the start frame.
-    start : int
-        The start frame index.
-    direction : {"forward", "backward", "both"}
-    on_frame : callable, optional
-        Called with each frame's log as it is done.
-    """
-    frames = list(frames)
-    if start not in frames:
-        raise ValueError(f"start frame {start} is not among the frames")
-    i0 = frames.index(start)
-    k = len(tracker.params)
-    placeholder = FrameLog(
-        start, 0.0, 0, float("nan"), "ok", 0.0, 0, False, False, dict.fromkeys(STAGES, 0.0)
-    )
-    poses = {start: q0.copy()}
-    vels: dict[int, np.ndarray] = {}
-    logs = {start: placeholder}
-    runs = []
-    if direction in ("backward", "both"):
-        runs.append(frames[i0::-1])
-    if direction in ("forward", "both"):
-        runs.append(frames[i0:])
-    if direction not in ("forward", "backward", "both"):
-        raise ValueError(f"direction must be forward, backward or both, not {direction!r}")
-    for run in runs:
-        q = q0.copy()
-        pred = None
-        img0 = load(run[0])
-        tracker.begin(img0, q0, camera_at(run[0]))
-        for a, b in zip(run, run[1:], strict=False):
-            img1 = load(b)
-            q, vel, log = tracker.step(
-                a, q, (img0, img1), (camera_at(a), camera_at(b)), pred, keys=(a, b), next_frame=b
-            )
-            poses[b] = q
-            # The series keeps velocities in forward time: a backward step's sign is changed.
-            if b > a:
-                vels[a] = vel
-            else:
-                vels[b] = -vel
-            logs[b] = log
-            pred = vel
-            img0 = img1
-            if on_frame is not None:
-                on_frame(log)
-    order = sorted(poses)
-    qpos = np.stack([poses[f] for f in order])
-    vel = np.stack([vels.get(f, np.zeros(k)) for f in order])
-    return Track(np.array(order), qpos, vel, tuple(logs[f] for f in order))
