@@ -13,5 +13,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 # more than they give, and a lot when another process is busy. (Read when numpy is imported.)
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
+# A damaged video is reported once, as mjtrack's own error, not as ffmpeg's chatter.
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
+os.environ.setdefault("OPENCV_LOG_LEVEL", "ERROR")
 
 __version__ = "0.1.0"

@@ -115,8 +115,8 @@ class FrameSource:
             ok, frame = self._video.read()
             if not ok:
                 raise MjtrackError(
-                    f"{self.path}: the video ends at frame {self._next}, "
-                    f"before frame {index} (it claims {len(self.indices)})"
+                    f"{self.path}: the video ends after {self._next} frames "
+                    f"(it claims {len(self.indices)})"
                 )
             self._next += 1
         return frame[..., ::-1]

@@ -247,10 +247,8 @@ def test_a_video_that_ends_early(synth_seq, tmp_path, capsys):
     _edit(seq / "sequence.toml", 'frames = "frames"', 'frames = "clip.avi"')
     shutil.rmtree(seq / "frames")
     status, _, err = cli(capsys, "run", seq, "-o", tmp_path / "r.npz", "-q")
-    if status == 0:  # the container's index survived: then every frame must have been read
-        assert len(load_npz(tmp_path / "r.npz", "result")["frames"]) <= 6
-    else:
-        assert status == 2 and "clip.avi" in err and err.count("\n") == 1, err
+    assert status == 2 and err.count("\n") == 1, err
+    assert "clip.avi: the video ends after" in err and "(it claims 6)" in err
 
 
 # --------------------------------------------------------------------------- fuzz
