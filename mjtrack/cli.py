@@ -64,7 +64,13 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--motion", default="walk", help="walk, stairs, chair or corner")
     s.add_argument("--size", type=_size, default=(320, 240))
     s.add_argument("--fps", type=float, default=30.0)
-    s.add_argument("--frames", type=_positive_int, default=90)
+    s.add_argument("--frames", type=_positive_int, default=None,
+                   help="frames (default 90; for --mocap, the whole clip)")  # fmt: skip
+    s.add_argument("--mocap", type=Path, default=None, help="a .bvh or .amc clip to retarget")
+    s.add_argument("--skeleton", type=Path, default=None, help="the .asf skeleton of an .amc clip")
+    s.add_argument("--render-scale", type=float, default=1.0,
+                   help="render limbs this many times longer than the tracked body")  # fmt: skip
+    s.add_argument("--clutter", action="store_true", help="a moving textured object behind")
     s.add_argument("--noise", type=float, default=0.0, help="pixel noise sigma, grey levels")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument(
@@ -124,6 +130,20 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("--truth", type=Path, default=None, help="truth.npz to draw beside")
     pl.add_argument("--size", type=_size, default=(1200, 900))
 
+    b = sub.add_parser("bench", help="accuracy and speed on suites of synthetic sequences")
+    b.add_argument("--suite", choices=("procedural", "mocap", "all"), default="all")
+    b.add_argument("--clips", type=Path, default=None,
+                   help="folder of .bvh and .amc/.asf clips (default: ../shared/data/mocap, "
+                   "else the procedural suite only)")  # fmt: skip
+    b.add_argument("--sizes", default="320x240,640x480")
+    b.add_argument("--profiles", default="paper,full", help="procedural suite: profiles")
+    b.add_argument("--frames", type=int, default=None,
+                   help="frames per sequence (procedural 300; clips: all, 0)")  # fmt: skip
+    b.add_argument("--work", type=Path, default=Path("mjtrack-bench"), help="sequence cache")
+    b.add_argument("--markdown", type=Path, default=None)
+    b.add_argument("--csv", type=Path, default=None)
+    quiet(b)
+
     x = sub.add_parser("export", help="write a result as BVH or CSV")
     x.add_argument("result", type=Path)
     x.add_argument("-o", "--output", type=Path, required=True, help="motion.bvh or motion.csv")
@@ -157,11 +177,14 @@ def _synth(args) -> int:
     from .progress import Progress
     from .synth import synthesise
 
-    if args.motion not in MOTIONS:
+    if args.mocap is None and args.motion not in MOTIONS:
         from .errors import unknown_name
 
         raise unknown_name("motion", args.motion, MOTIONS, where="--motion")
-    bar = Progress("synth", args.frames, _stream(args))
+    if args.skeleton is not None and args.mocap is None:
+        raise MjtrackError("--skeleton goes with --mocap CLIP.amc")
+    frames = args.frames if args.frames is not None else (0 if args.mocap else 90)
+    bar = Progress("synth", frames or 1, _stream(args))
     kw = {} if args.azimuth is None else {"azimuth": args.azimuth}
     synthesise(
         args.out,
@@ -169,13 +192,17 @@ def _synth(args) -> int:
         width=args.size[0],
         height=args.size[1],
         fps=args.fps,
-        frames=args.frames,
+        frames=frames,
         noise=args.noise,
         seed=args.seed,
         distance=args.distance,
         profile=args.params,
         vanish=args.vanish,
-        progress=bar.update,
+        mocap=args.mocap,
+        skeleton=args.skeleton,
+        render_scale=args.render_scale,
+        clutter=args.clutter,
+        progress=lambda n: bar.update(n),
         **kw,
     )
     bar.close()
@@ -338,6 +365,35 @@ def _plot(args) -> int:
     return 0
 
 
+def _bench(args) -> int:
+    from . import bench
+
+    sizes = [_size(t) for t in args.sizes.split(",")]
+    log = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    args.work.mkdir(parents=True, exist_ok=True)
+    tables = []
+    if args.suite in ("procedural", "all"):
+        cols, rows = bench.procedural_suite(args.work, sizes, args.profiles.split(","),
+                                            args.frames or 300, log=log)  # fmt: skip
+        tables.append(("procedural motions", cols, rows))
+    if args.suite in ("mocap", "all"):
+        clips = bench.clips_in(args.clips) if args.clips else bench.default_clips()
+        if not clips:
+            if args.suite == "mocap":
+                raise MjtrackError(
+                    f"--clips {args.clips or '../shared/data/mocap'}: no clips there"
+                )
+            log("# no motion capture clips (../shared/data/mocap is absent): procedural only")
+        else:
+            cols, rows, ccols, crows = bench.mocap_suite(
+                args.work, clips, sizes, args.frames or 0, log=log
+            )
+            tables.append(("motion capture clips, full profile", cols, rows))
+            tables.append(("the paper's comparisons (clean, full profile)", ccols, crows))
+    print(bench.write_tables(tables, args.markdown, args.csv))
+    return 0
+
+
 def _export(args) -> int:
     from .export import export
     from .result import load_npz
@@ -379,6 +435,10 @@ def _demo(args) -> int:
             params=args.params,
             quiet=args.quiet,
             vanish=None,
+            mocap=None,
+            skeleton=None,
+            render_scale=1.0,
+            clutter=False,
         )
     )
     print(
@@ -418,6 +478,7 @@ _COMMANDS = {
     "animate": _animate,
     "plot": _plot,
     "export": _export,
+    "bench": _bench,
 }
 
 if __name__ == "__main__":  # pragma: no cover

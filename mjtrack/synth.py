@@ -110,9 +110,17 @@ def _props_xml(motion: Motion) -> tuple[str, str]:
     return "\n".join(world) + "\n", "\n".join(asset) + "\n"
 
 
-def scene_model(size: BodySize, motion: Motion, seed: int) -> mujoco.MjModel:
+def scene_model(
+    size: BodySize, motion: Motion, seed: int, *, clutter: bool = False
+) -> mujoco.MjModel:
     """The rendering scene: body, floor, wall, props; every texture a blob print."""
     world, asset = _props_xml(motion)
+    if clutter:
+        world += (
+            '    <body name="clutter" mocap="true" pos="0 1.2 0.9">\n'
+            '      <geom type="box" size="0.35 0.05 0.6" material="prop" group="2"/>\n'
+            "    </body>\n"
+        )
     xml = scene_xml("human.xml", extra_worldbody=world, extra_asset=asset)
     m = mujoco.MjModel.from_xml_string(xml, assets={"human.xml": body_xml(size).encode()})
     rng = np.random.default_rng(seed)
@@ -178,6 +186,10 @@ def synthesise(
     elevation: float = 8.0,
     profile: str | None = None,
     vanish: int | None = None,
+    mocap: str | Path | None = None,
+    skeleton: str | Path | None = None,
+    render_scale: float = 1.0,
+    clutter: bool = False,
     progress=None,
 ) -> Path:
     """Render a synthetic sequence folder with its settings, camera track and ground truth.
@@ -207,23 +219,40 @@ def synthesise(
     vanish : int, optional
         From this frame on the person is gone and the frames show the scene alone (to test
         that tracking reports itself lost); the truth keeps the motion.
+    mocap, skeleton : path, optional
+        A motion capture clip (.bvh, or .amc with its .asf skeleton) retargeted onto the body
+        (see :mod:`mjtrack.retarget`) instead of a procedural motion; ``frames`` then caps its
+        length (0 for the whole clip).
+    render_scale : float
+        Render (and keep as truth) a body whose limbs are this many times longer than the
+        body the settings give the tracker: a body-size mismatch.
+    clutter : bool
+        Add a textured box that moves to and fro behind the person.
     progress : callable, optional
         Called with the number of frames written so far.
     """
     out = Path(out)
-    if frames < 2:
-        raise MjtrackError(f"frames: need at least 2, got {frames}")
     if not (8 <= width <= 4096 and 8 <= height <= 4096):
         raise MjtrackError(f"size: {width}x{height} is not between 8x8 and 4096x4096")
     if fps <= 0 or noise < 0:
         raise MjtrackError("fps must be positive and noise not negative")
+    if not 0.5 <= render_scale <= 2.0:
+        raise MjtrackError(f"--render-scale {render_scale} is not in [0.5, 2]")
     if out.exists() and any(out.iterdir()):
         raise MjtrackError(f"{out}: the folder exists and is not empty")
     size = size or BodySize.from_height()
-    model = BodyModel.from_size(size)
-    mot = generate(model, motion, frames=frames, fps=fps)
+    render_size = size.scaled(render_scale) if render_scale != 1.0 else size
+    model = BodyModel.from_size(render_size)
+    if mocap is not None:
+        mot = mocap_motion(model, mocap, skeleton, fps=fps, frames=frames)
+        motion = mot.name
+        frames = len(mot.qpos)
+    else:
+        if frames < 2:
+            raise MjtrackError(f"frames: need at least 2, got {frames}")
+        mot = generate(model, motion, frames=frames, fps=fps)
     if azimuth is None:
-        azimuth = CAMERA_AZIMUTH[motion]
+        azimuth = CAMERA_AZIMUTH.get(motion, 25.0)
     cams = camera_path(
         mot,
         model,
@@ -234,7 +263,7 @@ def synthesise(
         azimuth=azimuth,
         elevation=elevation,
     )
-    scene = scene_model(size, mot, seed)
+    scene = scene_model(render_size, mot, seed, clutter=clutter)
     data = mujoco.MjData(scene)
     (out / "frames").mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed + 1)
@@ -245,6 +274,8 @@ def synthesise(
             data.qpos[:] = q
             if vanish is not None and i >= vanish:
                 data.qpos[model.model.jnt_qposadr[model.joint_id("root_z")]] = -50.0
+            if clutter:
+                data.mocap_pos[0] = _clutter_position(mot, i, fps)
             mujoco.mj_kinematics(scene, data)
             img = renderer.render(data, cam)
             if noise > 0:
@@ -283,13 +314,40 @@ def synthesise(
             for k in BodySize.fields()
             if k != "height" and getattr(size, k) != getattr(default, k)
         }
+    made = (
+        f"seed {seed}, noise {noise}"
+        + (f", limbs x{render_scale} of the tracked body" if render_scale != 1 else "")
+        + (", clutter" if clutter else "")
+    )
     comments = {
-        "sequence": f"Synthetic '{motion}' sequence written by mjtrack synth (seed {seed}, noise {noise}).",
+        "sequence": f"Synthetic '{motion}' sequence written by mjtrack synth ({made}).",
         "pose": "The model's pose in the start frame (degrees for hinges, m for slides).",
     }
     write_text(out / SETTINGS_FILE, format_settings(settings, comments))
     write_npz(out / "truth.npz", truth_arrays(model, mot.qpos, np.arange(frames), fps, motion))
     return out
+
+
+def mocap_motion(model: BodyModel, path, skeleton, *, fps: float, frames: int = 0) -> Motion:
+    """A captured clip retargeted onto ``model`` as a Motion (at most ``frames`` frames)."""
+    from .mocap import read_clip
+    from .retarget import retarget
+
+    clip = read_clip(path, skeleton)
+    r = retarget(model, clip, fps=fps)
+    qpos = r.qpos[:frames] if frames else r.qpos
+    if len(qpos) < 2:
+        raise MjtrackError(f"{path}: fewer than 2 frames at {fps:g} fps")
+    adr = [model.model.jnt_qposadr[model.joint_id(n)] for n in ("root_x", "root_y", "root_z")]
+    root = qpos[:, adr].copy()
+    travels = np.linalg.norm(root[-1, :2] - root[0, :2]) > 1.0
+    return Motion(Path(path).stem, qpos, "follow" if travels else "fixed", {}, "full", "auto", root)
+
+
+def _clutter_position(motion: Motion, i: int, fps: float) -> np.ndarray:
+    """The clutter box: 1.2 m behind the person, swinging 1.2 m to either side every 4 s."""
+    centre = motion.root.mean(axis=0) if motion.camera == "fixed" else motion.root[i]
+    return np.array([centre[0] + 1.2 * np.sin(2 * np.pi * i / (4.0 * fps)), centre[1] + 1.2, 0.9])
 
 
 def _write_camera_track(path: Path, cams: list[Camera]) -> None:

@@ -22,12 +22,13 @@ import math
 import time
 from collections.abc import Callable
 
+import cv2
 import mujoco
 import numpy as np
 
 from .camera import Camera
 from .images import bilinear, smoothed_stack
-from .jacobian import brightness_rows
+from .jacobian import brightness_rows, point_jacobians
 from .maps import RaycastMaps, projected_areas
 from .model import HINGE, SLIDE, BodyModel
 from .params import ParamSet
@@ -398,6 +399,44 @@ class Tracker:
         self._low_support = int(state["low_support"])
         self._warned_cond = bool(state["warned_cond"])
 
+    def _initial_translation(self, d, samples, images, cameras, basis) -> np.ndarray:
+        """Root translation velocity (as parameters) that moves the body by its image shift."""
+        k = len(self.params)
+        trans = np.flatnonzero(~self.params.angular)
+        cam0, cam1 = cameras
+        if trans.size == 0 or len(samples) < 20:
+            return np.zeros(k)
+        frame_rows = samples.kind == 0
+        uv = samples.uv[frame_rows]
+        pad = 24
+        u0, v0 = np.maximum(uv.min(axis=0).astype(int) - pad, 0)
+        u1 = min(int(uv[:, 0].max()) + pad + 1, cam0.width)
+        v1 = min(int(uv[:, 1].max()) + pad + 1, cam0.height)
+        if u1 - u0 < 16 or v1 - v0 < 16:
+            return np.zeros(k)
+        a = np.ascontiguousarray(images[0][v0:v1, u0:u1], np.float32)
+        b = np.ascontiguousarray(images[1][v0:v1, u0:u1], np.float32)
+        mask = np.zeros_like(a)
+        mask[(uv[:, 1] - v0).astype(int), (uv[:, 0] - u0).astype(int)] = 1.0
+        mask = cv2.GaussianBlur(mask, (0, 0), 4.0)
+        mask /= mask.max() or 1.0
+        (dx, dy), response = cv2.phaseCorrelate((a - a.mean()) * mask, (b - b.mean()) * mask)
+        if response < 0.05 or not (np.isfinite(dx) and np.isfinite(dy)):
+            return np.zeros(k)
+        # The body's centre, where the shift is measured; the cameras may move too.
+        pelvis = self.model.body_ids[0]
+        point = d.xpos[pelvis][None]
+        from .jacobian import projection_jacobian
+
+        P = basis[:, trans]
+        jac = point_jacobians(self.model.model, d, np.array([pelvis]), point, P)
+        J = projection_jacobian(cam1, point, jac)[0]  # (2, n_trans)
+        wanted = np.array([dx, dy]) - (cam1.project(point)[0] - cam0.project(point)[0])
+        v = np.linalg.lstsq(J, wanted, rcond=None)[0]
+        out = np.zeros(k)
+        out[trans] = v
+        return out
+
     def _support(self, p: _Problem, cur: _Eval) -> float:
         """How well the image supports the model here (see FrameLog.support).
 
@@ -422,9 +461,10 @@ class Tracker:
         seen = float(np.mean(cur.valid[lv.anchor]))
         return float(np.sum(np.clip(ncc, 0, 1) * n) / n.sum()) * seen
 
-    def _status(self, residual, level, support, cond, clipped, q_next) -> str:
-        """ok, degraded or lost, from the residual against its running level, the support,
-        the condition number and joint-range hits; once lost, a run stays lost."""
+    def _status(self, residual, level, support, clipped, q_next) -> str:
+        """ok, degraded or lost, from the residual against its running level, the support and
+        joint-range hits; once lost, a run stays lost. (The condition number of the image rows
+        alone is logged and warned about, not counted: the priors hold what it leaves open.)"""
         o = self.options
         if self.lost or not math.isfinite(residual) or not np.all(np.isfinite(q_next)):
             self.lost = True
@@ -437,7 +477,7 @@ class Tracker:
             return "degraded"
         self._low_support = 0
         jumped = level is not None and residual > o.jump * level
-        if jumped or support < o.degraded_support or cond > o.cond_warn or clipped:
+        if jumped or support < o.degraded_support or clipped:
             return "degraded"
         # Only frames that are fine feed the running levels.
         self._residual_level.append(residual)
@@ -844,6 +884,11 @@ class Tracker:
             for i, (t, s1) in enumerate(zip(templates, stacks1, strict=True))
         ]
         L, b, c, q_dof, symmetry = self._pose_priors(q_t, hidden)
+        if prediction is None and o.predict:
+            # No prediction (the first frame): the body's shift between the frames, found by
+            # phase correlation, predicts the root's translation, so that a fast mover (a
+            # runner's 10 cm a frame) starts inside the capture range.
+            r = self._initial_translation(d, samples, images, cameras, basis)
         decay = np.where(self.params.angular | o.decay_translation, o.prior_decay, 1.0)
         prob = _Problem(q_t, basis, r, decay * r, levels, cam1, (o.lam / self.sigma) ** 2,
                         L, b, c, q_dof)  # fmt: skip
@@ -889,7 +934,7 @@ class Tracker:
             vel = np.linalg.lstsq(basis, dq, rcond=None)[0]
         self._history.append(q_next.copy())
         support = self._support(prob, cur)
-        status = self._status(residual, level, support, cond, clipped, q_next)
+        status = self._status(residual, level, support, clipped, q_next)
         t4 = time.perf_counter()
         stages["integrate"] = t4 - t3
         log = FrameLog(

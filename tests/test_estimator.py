@@ -115,11 +115,11 @@ def test_iterating_and_coarse_to_fine_beat_one_step(body_model, scene):
 def test_proximal_first_finds_large_distal_motion(body_model, scene):
     """With no prediction, forearm and shin moving far fall into a wrong solution (METHOD.md);
     solving the proximal links first and searching the distal ones recovers them."""
-    big = {k: 3 * x for k, x in MOTION.items()}
+    big = {k: 5 * x for k, x in MOTION.items()}
     errs = errors_by_options(
         body_model, scene, big, {"auto": {}, "never": {"proximal_first": "never"}}
     )
-    assert errs["auto"] < 1.0, errs
+    assert errs["auto"] < 2.0, errs
     assert errs["never"] > 5.0, errs
 
 

@@ -1,0 +1,155 @@
+"""``mjtrack bench``: accuracy and speed on suites of synthetic sequences, as tables.
+
+Two suites:
+
+- ``procedural``: the four procedural motions x image sizes x profiles (the paper's and
+  ``full``), 300 frames;
+- ``mocap``: every clip in a folder (the shared CMU and HDM05 clips by default) x image sizes x
+  conditions (clean; pixel noise 2 grey levels; limbs 5% longer than the tracker's model; a
+  moving textured object behind) with ``full``, then the paper's own comparisons on the clean
+  clips: with and without equalised constraints (5.1), with and without prediction (5.2), one
+  iteration against iterating (5.3), forward against backward tracking (6.3).
+
+Sequences are synthesised once into a work folder and reused. Each table is printed as Markdown
+and can be written as Markdown and CSV.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .evaluate import evaluate
+from .motions import MOTIONS
+from .result import load_npz
+from .run import run_sequence
+from .sequence import Sequence
+from .synth import synthesise
+from .tracker import STAGES
+
+CONDITIONS = {
+    "clean": {},
+    "noise 2": {"noise": 2.0},
+    "limbs +5%": {"render_scale": 1.05},
+    "clutter": {"clutter": True},
+}
+COMPARISONS = {
+    "as is": ({}, None),
+    "no equalising (5.1)": ({"equalize": False}, None),
+    "no prediction (5.2)": ({"predict": False}, None),
+    "one iteration (5.3)": ({"iterate": False}, None),
+    "backward (6.3)": ({}, "backward"),
+}
+FIGURES = ["params", "frames", "joint RMSE (deg)", "MPJPE (mm)", "root (mm)", "past 10 deg",
+           "fps"] + [f"{s} (ms)" for s in STAGES]  # fmt: skip
+
+
+def default_clips() -> list[tuple[Path, Path | None]]:
+    """The shared clips beside the checkout (../shared/data/mocap), or none."""
+    folder = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "mocap"
+    return clips_in(folder) if folder.is_dir() else []
+
+
+def clips_in(folder: Path) -> list[tuple[Path, Path | None]]:
+    """(clip, skeleton) pairs of a folder: every .bvh, and every .amc with the folder's .asf."""
+    folder = Path(folder)
+    out = [(p, None) for p in sorted(folder.glob("*.bvh"))]
+    asfs = sorted(folder.glob("*.asf"))
+    for amc in sorted(folder.glob("*.amc")):
+        match = [a for a in asfs if amc.stem.startswith(a.stem)] or asfs
+        if match:
+            out.append((amc, match[0]))
+    return out
+
+
+def measure(seq_dir: Path, params: str, *, options=None, direction=None, start=None) -> dict:
+    """Track a synthetic sequence and compare with its truth; returns the figures."""
+    seq = Sequence(seq_dir)
+    t0 = time.perf_counter()
+    res = run_sequence(seq, params=params, options=options or {}, direction=direction, start=start)
+    wall = time.perf_counter() - t0
+    ev = evaluate(seq.model, res.arrays, load_npz(seq.truth_path(), "truth"))
+    ms = res.arrays["ms"][1:]
+    return {
+        "params": len(res.params),
+        "frames": ev.frames,
+        "joint": ev.joint_rmse,
+        "mpjpe": ev.mpjpe,
+        "root": ev.root_error,
+        "past": len(ev.past_bound),
+        "fps": 1000 / np.median(ms) if len(ms) else float("nan"),
+        "stages": np.median(res.arrays["stage_ms"][1:], axis=0),
+        "wall": wall,
+    }
+
+
+def _row(name, size, condition, m) -> list:
+    return [name, size, condition, m["params"], m["frames"], f"{m['joint']:.2f}", f"{m['mpjpe']:.1f}",
+            f"{m['root']:.1f}", m["past"], f"{m['fps']:.0f}"] + [f"{v:.2f}" for v in m["stages"]]  # fmt: skip
+
+
+def markdown(columns, rows) -> str:
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _sequence(work: Path, name: str, size: tuple[int, int], frames: int, **kw) -> Path:
+    tag = "_".join(f"{k}{v}" for k, v in sorted(kw.items()) if k not in ("mocap", "skeleton"))
+    seq = work / f"{name}_{size[0]}x{size[1]}_{frames}{'_' + tag if tag else ''}"
+    if not (seq / "truth.npz").exists():
+        synthesise(seq, width=size[0], height=size[1], frames=frames, **kw)
+    return seq
+
+
+def procedural_suite(work: Path, sizes, profiles, frames: int, log=print):
+    rows = []
+    for motion in MOTIONS:
+        for size in sizes:
+            seq = _sequence(work, motion, size, frames, motion=motion)
+            for profile in profiles:
+                params = Sequence(seq).track_settings["params"] if profile == "paper" else profile
+                m = measure(seq, params)
+                rows.append(_row(motion, f"{size[0]}x{size[1]}", params, m))
+                log(f"# {motion} {size[0]}x{size[1]} {params}: {m['wall']:.1f} s")
+    return ["motion", "size", "profile", *FIGURES], rows
+
+
+def mocap_suite(work: Path, clips, sizes, frames: int, log=print):
+    rows, comparisons = [], []
+    for clip, skeleton in clips:
+        for size in sizes:
+            for condition, kw in CONDITIONS.items():
+                seq = _sequence(work, clip.stem, size, frames, mocap=clip, skeleton=skeleton, **kw)
+                m = measure(seq, "full")
+                rows.append(_row(clip.stem, f"{size[0]}x{size[1]}", condition, m))
+                log(f"# {clip.stem} {size[0]}x{size[1]} {condition}: {m['wall']:.1f} s")
+        seq = _sequence(work, clip.stem, sizes[0], frames, mocap=clip, skeleton=skeleton)
+        last = len(Sequence(seq).frames) - 1
+        for name, (options, direction) in COMPARISONS.items():
+            start = last if direction == "backward" else None
+            m = measure(seq, "full", options=options, direction=direction, start=start)
+            comparisons.append(_row(clip.stem, f"{sizes[0][0]}x{sizes[0][1]}", name, m))
+            log(f"# {clip.stem} {name}: {m['wall']:.1f} s")
+    return (
+        ["clip", "size", "condition", *FIGURES],
+        rows,
+        ["clip", "size", "variant", *FIGURES],
+        comparisons,
+    )
+
+
+def write_tables(tables: list[tuple[str, list, list]], markdown_path=None, csv_path=None) -> str:
+    text = "\n\n".join(f"### {title}\n\n{markdown(cols, rows)}" for title, cols, rows in tables)
+    if markdown_path:
+        Path(markdown_path).write_text(text + "\n")
+    if csv_path:
+        with open(csv_path, "w", newline="") as f:
+            w = csv.writer(f)
+            for title, cols, rows in tables:
+                w.writerow([title])
+                w.writerows([cols] + rows)
+    return text
