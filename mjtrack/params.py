@@ -23,46 +23,16 @@ from .model import BodyModel
 #: Parameters that are not joints.
 VIRTUAL = ("root_forward",)
 
+#: Going down stairs (Section 6.1): torso forward and vertical translation, and rotation of
+#: shoulder, elbow, hip and knee about the body's left-right axis ({s}: the camera side).
+_SIX = ("root_forward", "root_z", "{s}_shoulder_flex", "{s}_elbow", "{s}_hip_flex", "{s}_knee")
 _PAPER = {
-    # Going down stairs (Section 6.1): torso forward and vertical translation, and rotation of
-    # shoulder, elbow, hip and knee about the body's left-right axis.
-    "stairs": (
-        "root_forward",
-        "root_z",
-        "{s}_shoulder_flex",
-        "{s}_elbow",
-        "{s}_hip_flex",
-        "{s}_knee",
-    ),
-    # Plain side-view walking uses the same six.
-    "walk": (
-        "root_forward",
-        "root_z",
-        "{s}_shoulder_flex",
-        "{s}_elbow",
-        "{s}_hip_flex",
-        "{s}_knee",
-    ),
-    # Standing up from a chair (6.2): the stairs set plus the waist about the left-right axis.
-    "chair": (
-        "root_forward",
-        "root_z",
-        "waist_flex",
-        "{s}_shoulder_flex",
-        "{s}_elbow",
-        "{s}_hip_flex",
-        "{s}_knee",
-    ),
-    # Walking round a corner (6.3): the stairs set plus the torso about the vertical axis.
-    "corner": (
-        "root_forward",
-        "root_z",
-        "root_yaw",
-        "{s}_shoulder_flex",
-        "{s}_elbow",
-        "{s}_hip_flex",
-        "{s}_knee",
-    ),
+    "stairs": _SIX,
+    "walk": _SIX,  # plain side-view walking uses the same six
+    # Standing up from a chair (6.2): the six plus the waist about the left-right axis.
+    "chair": _SIX[:2] + ("waist_flex",) + _SIX[2:],
+    # Walking round a corner (6.3): the six plus the torso about the vertical axis.
+    "corner": _SIX[:2] + ("root_yaw",) + _SIX[2:],
 }
 _TRUNK = ("pelvis", "chest", "head")
 _PAPER_BODIES = _TRUNK + ("{s}_upper_arm", "{s}_forearm", "{s}_thigh", "{s}_shin")
