@@ -98,7 +98,9 @@ def markdown(columns, rows) -> str:
 
 
 def _sequence(work: Path, name: str, size: tuple[int, int], frames: int, **kw) -> Path:
-    tag = "_".join(f"{k}{v}" for k, v in sorted(kw.items()) if k not in ("mocap", "skeleton"))
+    tag = "_".join(
+        f"{k}{v}" for k, v in sorted(kw.items()) if k not in ("mocap", "skeleton", "motion")
+    )
     seq = work / f"{name}_{size[0]}x{size[1]}_{frames}{'_' + tag if tag else ''}"
     if not (seq / "truth.npz").exists():
         synthesise(seq, width=size[0], height=size[1], frames=frames, **kw)

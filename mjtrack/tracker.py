@@ -101,9 +101,10 @@ class TrackOptions:
         "raycast" (mj_multiRay) or "render" (one OpenGL pass).
     cond_warn : float
         Warn when the condition number passes this.
-    pose_prior, pose_sigma : float
+    pose_prior, pose_sigma, ankle_sigma : float
         A prior toward the neutral pose on the rotations a side view sees least (abduction,
-        twist, lateral bend, root pitch and roll): lambda in grey levels and sigma in rad.
+        twist, lateral bend, root pitch and roll, and the ankles): lambda in grey levels and
+        sigma in rad (ankle_sigma for the ankles).
     symmetry, symmetry_sigma : float
         The prior that pulls hidden far-side limbs toward the near side's mirror image
         (lambda in grey levels, sigma in rad), weighted by how hidden the limb is; 0 for none.
@@ -156,6 +157,7 @@ class TrackOptions:
     cond_warn: float = 1e4
     pose_prior: float = 2.0
     pose_sigma: float = 0.3
+    ankle_sigma: float = 0.6
     symmetry: float = 2.0
     mirror: str = "auto"
     hold_hidden: bool = False
@@ -350,8 +352,10 @@ class Tracker:
             if int(m.jnt_type[j]) in (HINGE, SLIDE):
                 self._dof_qadr[m.jnt_dofadr[j]] = m.jnt_qposadr[j]
         self._qadr_dof = {int(a): dof for dof, a in enumerate(self._dof_qadr) if a >= 0}
+        # (dof, sigma) of the weakly seen rotations; an ankle gets the looser ankle_sigma
+        # because feet hold a bent ankle for long (sitting, squatting).
         self._weak = [
-            int(m.jnt_dofadr[j])
+            (int(m.jnt_dofadr[j]), o.ankle_sigma if name.endswith("_ankle") else o.pose_sigma)
             for j, name in enumerate(model.joint_names)
             if m.jnt_type[j] == HINGE and name.endswith(WEAK_JOINTS)
         ]
@@ -519,10 +523,10 @@ class Tracker:
         nv = self.model.nv
         rows, b, c = [], [], []
         if o.pose_prior > 0:
-            for dof in self._weak:
+            for dof, sigma in self._weak:
                 rows.append(dof)
                 b.append(0.0)
-                c.append((o.pose_prior / o.pose_sigma) ** 2)
+                c.append((o.pose_prior / sigma) ** 2)
         L_extra = []
         mode, period = self._mirror_mode()
         if o.symmetry > 0 and mode != "off":
