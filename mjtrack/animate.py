@@ -17,6 +17,7 @@ from .body import scene_xml
 from .camera import Camera
 from .errors import MjtrackError, unknown_name
 from .model import BodyModel
+from .motions import gaussian_smooth
 from .symmetry import complete_sides
 from .video import write_video
 
@@ -52,12 +53,7 @@ def follow_cameras(model: BodyModel, qpos: np.ndarray, fps: float, *, view: str,
     m = model.model
     adr = [m.jnt_qposadr[model.joint_id(n)] for n in ("root_x", "root_y", "root_z")]
     root = qpos[:, adr].astype(float)
-    sigma = max(1.0, 0.5 * fps)
-    r = int(3 * sigma) + 1
-    kernel = np.exp(-0.5 * (np.arange(-r, r + 1) / sigma) ** 2)
-    kernel /= kernel.sum()
-    smooth = np.stack([np.convolve(np.pad(root[:, i], r, mode="edge"), kernel, "valid")
-                       for i in range(3)], axis=1)  # fmt: skip
+    smooth = np.stack([gaussian_smooth(root[:, i], max(1.0, 0.5 * fps)) for i in range(3)], axis=1)
     yaw = float(np.mean(qpos[:, m.jnt_qposadr[model.joint_id("root_yaw")]]))
     cams = []
     for i, c in enumerate(smooth):

@@ -132,8 +132,3 @@ class Camera:
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, xmat.ravel())
         return self.position.copy(), quat
-
-    def with_pose(self, position, rotation) -> Camera:
-        return dataclasses.replace(
-            self, position=np.asarray(position, float), rotation=np.asarray(rotation, float)
-        )

@@ -140,7 +140,7 @@ def _plant_feet(
     # it over about a third of a step (the feet slide a little at the change).
     speed = np.maximum(speed, 0.0)
     if smooth_speed > 0 and T > 1:
-        speed = _gaussian_smooth(speed, smooth_speed / dt)
+        speed = gaussian_smooth(speed, smooth_speed / dt)
     step = speed * dt
     xy = np.zeros((T, 2))
     xy[1:] = np.cumsum(step[1:, None] * heading[1:], axis=0)
@@ -149,12 +149,13 @@ def _plant_feet(
     sole_world_x = xy[:, 0] + mid[np.arange(T), stance, 0]
     z = q[:, iz] - foot_z[np.arange(T), stance] + ground(sole_world_x)
     if smooth > 0:
-        z = _gaussian_smooth(z, smooth / dt)
+        z = gaussian_smooth(z, smooth / dt)
     q[:, iz] = z
     return q
 
 
-def _gaussian_smooth(x: np.ndarray, sigma: float) -> np.ndarray:
+def gaussian_smooth(x: np.ndarray, sigma: float) -> np.ndarray:
+    """A series (T,) smoothed by a Gaussian of ``sigma`` samples, its ends held."""
     r = int(3 * sigma) + 1
     k = np.exp(-0.5 * (np.arange(-r, r + 1) / sigma) ** 2)
     k /= k.sum()

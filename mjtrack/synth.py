@@ -20,7 +20,15 @@ from .camera import Camera
 from .errors import MjtrackError
 from .io import write_image, write_npz, write_text
 from .model import BodyModel
-from .motions import CAMERA_AZIMUTH, STAIR_RISE, STAIR_STEPS, STAIR_TREAD, Motion, generate
+from .motions import (
+    CAMERA_AZIMUTH,
+    STAIR_RISE,
+    STAIR_STEPS,
+    STAIR_TREAD,
+    Motion,
+    gaussian_smooth,
+    generate,
+)
 from .result import truth_arrays
 from .settings import SETTINGS_FILE, format_settings
 
@@ -158,9 +166,7 @@ def camera_path(
     if motion.camera == "fixed" or T == 1:
         centre = np.tile(root.mean(axis=0), (T, 1))
     else:
-        from .motions import _gaussian_smooth
-
-        centre = np.stack([_gaussian_smooth(root[:, i], 20.0) for i in range(3)], axis=1)
+        centre = np.stack([gaussian_smooth(root[:, i], 20.0) for i in range(3)], axis=1)
     centre[:, 2] = centre[:, 2] + 0.10  # look a little above the pelvis
     az, el = math.radians(azimuth), math.radians(elevation)
     offset = distance * np.array(
