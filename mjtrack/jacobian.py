@@ -93,6 +93,14 @@ def body_jacobians(m: mujoco.MjModel, d: mujoco.MjData, ids: np.ndarray, basis: 
     return jt, jr
 
 
+def group_rows(bodies: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(body ids, row order, bounds): rows ``order[bounds[i]:bounds[i+1]]`` lie on ``ids[i]``."""
+    ids, inverse = np.unique(bodies, return_inverse=True)
+    order = np.argsort(inverse, kind="stable")
+    bounds = np.searchsorted(inverse[order], np.arange(len(ids) + 1))
+    return ids, order, bounds
+
+
 def brightness_rows(
     m: mujoco.MjModel,
     d: mujoco.MjData,
@@ -101,11 +109,13 @@ def brightness_rows(
     basis: np.ndarray,
     camera: Camera,
     grad: np.ndarray,
+    groups: tuple | None = None,
 ) -> np.ndarray:
     """The rows G J of :func:`image_rows` without forming the point Jacobians.
 
     ``G . (J_t + omega x r) = G . J_t + (r x G) . omega``: per body, two (n, 3) @ (3, k)
-    products. Same arguments as :func:`point_jacobians` and :func:`image_rows`.
+    products. Same arguments as :func:`point_jacobians` and :func:`image_rows`; ``groups``
+    is :func:`group_rows` of ``bodies``, when the caller keeps it.
     """
     pc = camera.to_camera(points)
     z = pc[:, 2]
@@ -115,12 +125,10 @@ def brightness_rows(
         [f * ex / z, f * ey / z, -(f * pc[:, 0] * ex + f * pc[:, 1] * ey) / (z * z)], axis=1
     )
     Gw = G @ camera.rotation
-    ids, inverse = np.unique(bodies, return_inverse=True)
+    ids, order, bounds = groups if groups is not None else group_rows(bodies)
     jt, jr = body_jacobians(m, d, ids, basis)
     rxG = np.cross(points - d.xpos[bodies], Gw)
     A = np.empty((len(points), basis.shape[1]))
-    order = np.argsort(inverse, kind="stable")
-    bounds = np.searchsorted(inverse[order], np.arange(len(ids) + 1))
     for i in range(len(ids)):
         idx = order[bounds[i] : bounds[i + 1]]
         A[idx] = Gw[idx] @ jt[i] + rxG[idx] @ jr[i]

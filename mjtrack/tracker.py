@@ -28,7 +28,7 @@ import numpy as np
 
 from .camera import Camera
 from .images import bilinear, smoothed_stack
-from .jacobian import brightness_rows, point_jacobians
+from .jacobian import brightness_rows, group_rows, point_jacobians
 from .maps import RaycastMaps, projected_areas
 from .model import HINGE, SLIDE, BodyModel
 from .params import ParamSet
@@ -250,13 +250,19 @@ class _Level:
     eq_w: np.ndarray  # equalising (and anchor) weights
     anchor: np.ndarray  # (N,) bool: anchor rows
     kinds: tuple  # (kind, rows) pairs for the robust scale of each kind of row
+    groups: tuple  # jacobian.group_rows of the bodies
+    anchor_parts: np.ndarray  # part index of each anchor row, for their gain and offset
 
     @classmethod
     def make(cls, samples, template, stack1, eq_w, stride):
         idx = np.arange(0, len(samples), stride)
         sub = samples.subset(idx)
         kinds = tuple((k, sub.kind == k) for k in (0, 1) if np.any(sub.kind == k))
-        return cls(sub, template[idx], stack1, eq_w[idx], sub.kind == 1, kinds)
+        anchor = sub.kind == 1
+        parts = np.unique(sub.groups[anchor], return_inverse=True)[1]
+        return cls(
+            sub, template[idx], stack1, eq_w[idx], anchor, kinds, group_rows(sub.bodies), parts
+        )
 
 
 @dataclasses.dataclass
@@ -680,9 +686,7 @@ class Tracker:
         rho = val[:, 0] - lv.template
         if lv.anchor.any():
             a = lv.anchor
-            rho[a] = _photometric_residual(
-                val[a, 0], lv.template[a], lv.samples.groups[a], valid[a]
-            )
+            rho[a] = _photometric_residual(val[a, 0], lv.template[a], lv.anchor_parts, valid[a])
         if scale is None:  # a robust scale for each kind of row (frame t, anchor)
             scale = np.empty(len(rho))
             for _, rows in lv.kinds:
@@ -712,7 +716,7 @@ class Tracker:
             lv = p.levels[level]
             w = lv.eq_w * huber_weights(cur.rho, cur.scale, o.huber) * cur.valid
             A = brightness_rows(m, cur.mjdata, lv.samples.bodies, cur.points, p.basis, p.cam1,
-                                cur.grad)  # fmt: skip
+                                cur.grad, lv.groups)  # fmt: skip
             cur.rows, cur.weights = A, w
             _, H, g = p.prior(cur.vel)
             step = solve_step(A, cur.rho, w, H * cur.wsum, g * cur.wsum, free)
@@ -957,14 +961,13 @@ class Tracker:
         return q_next, vel, log
 
 
-def _photometric_residual(value, template, groups, valid, lo=0.5, hi=2.0):
-    """value - (gain * template + offset), with a gain and offset fitted per group.
+def _photometric_residual(value, template, g, valid, lo=0.5, hi=2.0):
+    """value - (gain * template + offset), with a gain and offset fitted per part.
 
     The start frame's brightness of a part changes as the part turns to the light; a gain and
     an offset per part (least squares over its rows) absorb that, so the anchor compares the
-    pattern rather than the shading.
+    pattern rather than the shading. ``g`` is each row's part index (0 to parts - 1).
     """
-    _, g = np.unique(groups, return_inverse=True)
     w = valid.astype(float)
     n = np.bincount(g, w) + 1e-9
     mt = np.bincount(g, w * template) / n

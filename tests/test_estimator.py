@@ -181,7 +181,7 @@ def test_photometric_residual_absorbs_gain_and_offset_per_part():
 
     rng = np.random.default_rng(2)
     template = rng.uniform(20, 200, 300)
-    groups = np.repeat([4, 7, 9], 100)
+    groups = np.repeat([0, 1, 2], 100)  # the part of each row
     gain = np.array([1.3, 0.8, 1.0])[np.repeat([0, 1, 2], 100)]
     value = gain * template + np.repeat([10.0, -5.0, 0.0], 100)
     res = _photometric_residual(value, template, groups, np.ones(300, bool))
