@@ -24,11 +24,11 @@ import numpy as np
 
 from .evaluate import evaluate
 from .motions import MOTIONS
+from .options import STAGES
 from .result import load_npz
 from .run import run_sequence
 from .sequence import Sequence
 from .synth import synthesise
-from .tracker import STAGES
 
 CONDITIONS = {
     "clean": {},

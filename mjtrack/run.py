@@ -10,12 +10,13 @@ import numpy as np
 
 from .errors import MjtrackError
 from .io import write_npz
+from .options import STAGES, FrameLog
 from .params import ParamSet, resolve
 from .result import SCHEMA_VERSION, keypoint_series
 from .sequence import Sequence
 from .series import Series, Track, load_checkpoint
 from .settings import format_settings
-from .tracker import STAGES, FrameLog, Tracker
+from .tracker import Tracker
 
 
 @dataclasses.dataclass(frozen=True)

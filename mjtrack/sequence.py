@@ -23,8 +23,8 @@ from .camera import Camera
 from .errors import MjtrackError
 from .frames import FrameSource
 from .model import BodyModel
+from .options import TrackOptions
 from .settings import SCHEMA, SETTINGS_FILE, read_settings
-from .tracker import TrackOptions
 
 TRACK_OPTION_KEYS = tuple(f.name for f in dataclasses.fields(TrackOptions))
 CAMERA_TRACK_HEADER = ("frame", "x", "y", "z", "look_x", "look_y", "look_z")

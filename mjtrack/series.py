@@ -15,7 +15,8 @@ import numpy as np
 
 from .camera import Camera
 from .errors import MjtrackError
-from .tracker import STAGES, FrameLog, Tracker
+from .options import STAGES, FrameLog
+from .tracker import Tracker
 
 CHECKPOINT_VERSION = 1
 

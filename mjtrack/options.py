@@ -1,0 +1,176 @@
+"""Tracking options and the per-frame log: what the tracker may be told, and what it reports."""
+
+from __future__ import annotations
+
+import dataclasses
+
+#: Per-frame statuses, from best to worst.
+STATUSES = ("ok", "degraded", "lost")
+#: The named stages of a frame (see mjtrack.tracker), timed in FrameLog.stages.
+STAGES = ("maps", "image", "solve", "integrate")
+
+
+@dataclasses.dataclass(frozen=True)
+class TrackOptions:
+    """Tracking options (keyword-only; the defaults work for walking at 30 fps).
+
+    Attributes
+    ----------
+    samples : int
+        Sample pixels per frame (at most).
+    levels : int
+        Smoothing scales, coarse to fine.
+    coarse_fraction : float
+        The coarsest smoothing sigma as a fraction of the limbs' width in pixels (METHOD.md: keep
+        it below a third).
+    fine_sigma : float
+        The finest smoothing sigma, pixels.
+    coarse_stride : int
+        Each coarser scale uses every n-th row of the next finer one (its blurred neighbours
+        say the same): 1 uses all rows at every scale.
+    iterations : int
+        Most iterations per scale.
+    tolerance : float
+        Stop iterating when the sum of squared differences falls by less than this fraction.
+    lam : float
+        The regulariser lambda (5.2), grey levels: a deviation of sigma from the prediction costs
+        as much as a residual of lambda grey levels on every pixel.
+    prior_decay : float
+        For rotations, the prior pulls toward the prediction times this: below 1, a turning
+        rate the image does not confirm decays instead of carrying a past error forward.
+    decay_translation : bool
+        Decay translations too (a walker's speed persists, so by default they do not).
+    sigma_rot, sigma_trans : float
+        Expected deviation from the prediction: rad per frame and m per frame (the W of 5.2).
+    predict : bool
+        Predict the velocities as the previous frame's (5.2); otherwise predict zero.
+    iterate : bool
+        Iterate (5.3); otherwise one step per scale.
+    equalize : bool
+        Equalise the constraints of the parts (5.1).
+    huber : float
+        Huber threshold in robust standard deviations; 0 for plain least squares.
+    proximal_first : str
+        "auto" (first frame, and after a jump in the residual), "always" or "never".
+    jump : float
+        A residual this many times its running level counts as a jump.
+    residual_floor : float
+        The running level is at least this, grey levels (a still scene has zero residual).
+    degraded_support, lost_support, lost_frames : float, float, int
+        A frame whose support (FrameLog.support) is below ``degraded_support`` is degraded;
+        below ``lost_support`` for ``lost_frames`` frames in a row, tracking is lost.
+    maps : str
+        "raycast" (mj_multiRay) or "render" (one OpenGL pass).
+    cond_warn : float
+        Warn when the condition number passes this.
+    pose_prior, pose_sigma, ankle_sigma : float
+        A prior toward the neutral pose on the rotations a side view sees least (abduction,
+        twist, lateral bend, root pitch and roll, and the ankles): lambda in grey levels and
+        sigma in rad (ankle_sigma for the ankles).
+    symmetry, symmetry_sigma : float
+        The prior that pulls hidden far-side limbs toward the near side's mirror image
+        (lambda in grey levels, sigma in rad), weighted by how hidden the limb is; 0 for none.
+    mirror : str
+        How hidden far-side limbs follow the near side: "half-period" (walking: the near
+        side half a gait period earlier, once the period shows in the series), "copy" (both
+        sides alike, as in standing up), "auto" (half-period when the motion is periodic,
+        else nothing) or "none".
+    hold_hidden : bool
+        A part more than half hidden has its predicted velocity damped toward zero (fully when
+        it is wholly hidden): what the camera does not see keeps its pose.
+    anchor : float
+        Weight of the rows that compare with the start frame's appearance of the body (the
+        anchor, see :meth:`Tracker.set_reference`) against the frame-to-frame rows; 0 for the
+        paper's frame-to-frame tracking alone.
+    anchor_samples : int
+        Anchor rows per frame (at most).
+    anchor_depth_tol : float
+        An anchor point counts as seen when its depth is within this of the depth map, m.
+    seed_step, seed_range : float, int
+        The grid tried for each distal link's velocity when the start is poor: ``seed_range``
+        steps of ``seed_step`` rad per frame either side of the estimate.
+    seed : int
+        Seeds the choice of sample pixels (tracking is deterministic).
+    """
+
+    samples: int = 2000
+    levels: int = 3
+    coarse_fraction: float = 0.3
+    fine_sigma: float = 1.0
+    coarse_stride: int = 1
+    iterations: int = 8
+    tolerance: float = 1e-3
+    lam: float = 0.5
+    prior_decay: float = 0.8
+    decay_translation: bool = False
+    sigma_rot: float = 0.05
+    sigma_trans: float = 0.02
+    predict: bool = True
+    iterate: bool = True
+    equalize: bool = True
+    huber: float = 1.345
+    proximal_first: str = "auto"
+    jump: float = 2.5
+    residual_floor: float = 2.0
+    degraded_support: float = 0.5
+    lost_support: float = 0.3
+    lost_frames: int = 3
+    maps: str = "raycast"
+    cond_warn: float = 1e4
+    pose_prior: float = 2.0
+    pose_sigma: float = 0.3
+    ankle_sigma: float = 0.6
+    symmetry: float = 2.0
+    mirror: str = "auto"
+    hold_hidden: bool = False
+    symmetry_sigma: float = 0.1
+    anchor: float = 0.5
+    anchor_samples: int = 1000
+    anchor_depth_tol: float = 0.02
+    seed_step: float = 0.06
+    seed_range: int = 8
+    seed: int = 0
+
+
+@dataclasses.dataclass(frozen=True)
+class FrameLog:
+    """What the tracker did for one frame.
+
+    Attributes
+    ----------
+    frame : int
+        The frame whose pose was estimated.
+    residual : float
+        RMS brightness difference after convergence at the finest scale, grey levels.
+    iterations : int
+        Iterations over all scales.
+    cond : float
+        Condition number of the final system.
+    status : str
+        "ok", "degraded" or "lost".
+    ms : float
+        Wall time, milliseconds.
+    samples : int
+        Sample pixels used.
+    clipped : bool
+        The step hit a joint range.
+    proximal : bool
+        The proximal-first solve was used.
+    stages : dict of str to float
+        Milliseconds per stage.
+    support : float
+        How well the image supports the model, 0 to 1: the correlation of the start frame's
+        surface pattern with the image where the model shows it now.
+    """
+
+    frame: int
+    residual: float
+    iterations: int
+    cond: float
+    status: str
+    ms: float
+    samples: int
+    clipped: bool
+    proximal: bool
+    stages: dict
+    support: float = 1.0
