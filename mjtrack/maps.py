@@ -22,18 +22,40 @@ from .model import BODY_GROUP, BodyModel
 
 @dataclasses.dataclass(frozen=True)
 class Maps:
-    """Region and depth maps.
+    """Region and depth maps, on the pixel grid or on every ``stride``-th pixel.
 
     Attributes
     ----------
-    body : (H, W) ndarray of int16
-        Body id per pixel, -1 where the model is not seen.
-    depth : (H, W) ndarray of float32
+    body : (h, w) ndarray of int16
+        Body id per grid point, -1 where the model is not seen.
+    depth : (h, w) ndarray of float32
         Camera z of the visible model surface, m; ``inf`` on background.
+    u0, v0, stride : int
+        Grid point [i, j] is pixel (u0 + j * stride, v0 + i * stride); with stride 1 and
+        origin 0 the maps are whole images (H, W).
     """
 
     body: np.ndarray
     depth: np.ndarray
+    u0: int = 0
+    v0: int = 0
+    stride: int = 1
+
+    def pixels(self, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """Pixel positions (N, 2) = (u, v) of grid points [i, j]."""
+        return np.stack([self.u0 + j * self.stride, self.v0 + i * self.stride], axis=1).astype(
+            float
+        )
+
+    def lookup(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Body ids and depths (N,) at the grid points nearest to pixels ``uv`` (N, 2)."""
+        h, w = self.body.shape
+        j = np.round((np.nan_to_num(uv[:, 0], nan=-1e9) - self.u0) / self.stride)
+        i = np.round((np.nan_to_num(uv[:, 1], nan=-1e9) - self.v0) / self.stride)
+        inside = (i >= 0) & (i < h) & (j >= 0) & (j < w)
+        ii = np.clip(i, 0, h - 1).astype(int)
+        jj = np.clip(j, 0, w - 1).astype(int)
+        return np.where(inside, self.body[ii, jj], -1), np.where(inside, self.depth[ii, jj], np.inf)
 
 
 def _bounding_box(model: BodyModel, data: mujoco.MjData, camera: Camera, pad: int = 2):
@@ -73,15 +95,25 @@ class RaycastMaps:
         self._any_group = not (model.model.geom_group == BODY_GROUP).any()
         self._geom_body = model.model.geom_bodyid.astype(np.int16)
 
-    def __call__(self, data: mujoco.MjData, camera: Camera) -> Maps:
-        """Maps of the model posed in ``data`` (kinematics done) seen by ``camera``."""
+    def __call__(self, data: mujoco.MjData, camera: Camera, stride: int = 1) -> Maps:
+        """Maps of the model posed in ``data`` (kinematics done) seen by ``camera``.
+
+        With ``stride`` > 1 a ray is cast through every ``stride``-th pixel of the model's
+        bounding box only (a grid with its origin at the box's corner).
+        """
         W, H = camera.width, camera.height
-        body = np.full((H, W), -1, np.int16)
-        depth = np.full((H, W), np.inf, np.float32)
         u0, v0, u1, v1 = _bounding_box(self.model, data, camera)
+        if stride == 1:
+            body = np.full((H, W), -1, np.int16)
+            depth = np.full((H, W), np.inf, np.float32)
         if u1 <= u0 or v1 <= v0:
-            return Maps(body, depth)
-        vv, uu = np.mgrid[v0:v1, u0:u1]
+            if stride == 1:
+                return Maps(body, depth)
+            return Maps(
+                np.full((0, 0), -1, np.int16), np.full((0, 0), np.inf, np.float32), u0, v0, stride
+            )
+        vv, uu = np.mgrid[v0:v1:stride, u0:u1:stride]
+        shape = vv.shape
         uv = np.stack([uu.ravel(), vv.ravel()], axis=1).astype(float)
         vec = np.ascontiguousarray(camera.rays(uv)).ravel()
         n = len(uv)
@@ -96,8 +128,10 @@ class RaycastMaps:
         sub_body = np.full(n, -1, np.int16)
         sub_body[hit] = self._geom_body[geomid[hit]]
         sub_depth = np.where(hit, dist, np.inf).astype(np.float32)
-        body[v0:v1, u0:u1] = sub_body.reshape(v1 - v0, u1 - u0)
-        depth[v0:v1, u0:u1] = sub_depth.reshape(v1 - v0, u1 - u0)
+        if stride > 1:
+            return Maps(sub_body.reshape(shape), sub_depth.reshape(shape), u0, v0, stride)
+        body[v0:v1, u0:u1] = sub_body.reshape(shape)
+        depth[v0:v1, u0:u1] = sub_depth.reshape(shape)
         return Maps(body, depth)
 
 

@@ -61,6 +61,9 @@ class TrackOptions:
         below ``lost_support`` for ``lost_frames`` frames in a row, tracking is lost.
     maps : str
         "raycast" (mj_multiRay) or "render" (one OpenGL pass).
+    map_stride : int
+        Ray cast every n-th pixel (0: by the image scale, one ray per pixel at 320x240, every
+        2nd at 640x480).
     cond_warn : float
         Warn when the condition number passes this.
     pose_prior, pose_sigma, ankle_sigma : float
@@ -116,6 +119,7 @@ class TrackOptions:
     lost_support: float = 0.3
     lost_frames: int = 3
     maps: str = "raycast"
+    map_stride: int = 0
     cond_warn: float = 1e4
     pose_prior: float = 2.0
     pose_sigma: float = 0.3

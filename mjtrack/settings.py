@@ -123,6 +123,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "lost_support": _number(0, 1),
         "lost_frames": _integer(1, 1000),
         "maps": _choice("raycast", "render"),
+        "map_stride": _integer(0, 16),
         "cond_warn": _number(1, math.inf),
         "pose_prior": _number(0, 1e6),
         "pose_sigma": _number(0, 10, lo_open=True),

@@ -329,6 +329,7 @@ class Tracker:
     def _hidden(self, maps, data: mujoco.MjData, camera: Camera) -> np.ndarray:
         """(nbody,) how hidden each body is in frame t: 1 - its pixels / its unhidden area."""
         counts = np.bincount(maps.body[maps.body >= 0].ravel(), minlength=self.model.model.nbody)
+        counts = counts * maps.stride**2
         area = projected_areas(self.model, data, camera)
         return np.clip(1.0 - counts / np.maximum(area, 1.0), 0.0, 1.0)
 
@@ -408,11 +409,18 @@ class Tracker:
             from .maps import RenderMaps
 
             self._maps = RenderMaps(self.model, camera.width, camera.height)
+        if isinstance(self._maps, RaycastMaps):
+            # Rays through every n-th pixel, n growing with the image scale: a person covers
+            # about the same number of grid points at any resolution.
+            stride = self.options.map_stride or max(1, round(camera.focal / 300.0))
+            return self._maps(data, camera, stride)
         return self._maps(data, camera)
 
     def _pick(self, maps, data: mujoco.MjData, camera: Camera, n: int | None, rng_key) -> _Samples:
         """Up to ``n`` interior pixels of the tracked bodies, with their points on the bodies."""
         body = maps.body
+        if min(body.shape) < 3:  # the model is out of view
+            body = np.full((3, 3), -1, np.int16)
         inside = np.isin(body, self.params.bodies)
         # Interior pixels only: a pixel whose 4-neighbours show the same body.
         interior = inside.copy()
@@ -422,18 +430,18 @@ class Tracker:
         interior[:, :-1] &= body[:, :-1] == body[:, 1:]
         interior[[0, -1], :] = False
         interior[:, [0, -1]] = False
-        v, u = np.nonzero(interior)
-        if n is not None and len(u) > n:
+        i, j = np.nonzero(interior)
+        if n is not None and len(i) > n:
             rng = np.random.default_rng([self.options.seed, *rng_key])
-            keep = np.sort(rng.choice(len(u), n, replace=False))
-            u, v = u[keep], v[keep]
-        uv = np.stack([u, v], axis=1).astype(float)
-        bodies = body[v, u].astype(int)
-        depth = maps.depth[v, u].astype(float)
+            keep = np.sort(rng.choice(len(i), n, replace=False))
+            i, j = i[keep], j[keep]
+        uv = maps.pixels(i, j)
+        bodies = body[i, j].astype(int)
+        depth = maps.depth[i, j].astype(float)
         points = camera.back_project(uv, depth)
         xmat = data.xmat[bodies].reshape(-1, 3, 3)
         local = np.einsum("nji,nj->ni", xmat, points - data.xpos[bodies])
-        return _Samples(uv, bodies, local, bodies, depth, np.zeros(len(u), np.int8))
+        return _Samples(uv, bodies, local, bodies, depth, np.zeros(len(i), np.int8))
 
     def set_reference(self, image: np.ndarray, q: np.ndarray, camera: Camera) -> None:
         """Remember the start frame's appearance of the body surface (the anchor).
@@ -462,12 +470,11 @@ class Tracker:
         uv = camera.project(world)
         z = camera.to_camera(world)[:, 2]
         ok = np.isfinite(uv).all(axis=1)
-        iu = np.clip(np.round(np.nan_to_num(uv[:, 0])).astype(int), 0, camera.width - 1)
-        iv = np.clip(np.round(np.nan_to_num(uv[:, 1])).astype(int), 0, camera.height - 1)
         ok &= (uv[:, 0] >= 0) & (uv[:, 0] <= camera.width - 1)
         ok &= (uv[:, 1] >= 0) & (uv[:, 1] <= camera.height - 1)
-        ok &= maps.body[iv, iu] == ref.bodies
-        ok &= np.abs(maps.depth[iv, iu] - z) < self.options.anchor_depth_tol
+        seen_body, seen_depth = maps.lookup(uv)
+        ok &= seen_body == ref.bodies
+        ok &= np.abs(seen_depth - z) < self.options.anchor_depth_tol
         idx = np.flatnonzero(ok)
         n = self.options.anchor_samples
         if len(idx) > n:

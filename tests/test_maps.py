@@ -84,3 +84,17 @@ def test_depth_back_projects_onto_the_surface(body_model, posed):
         dist = mujoco.mj_ray(m, d, start, direction, None, 1, -1, geomid)
         assert dist == pytest.approx(0.01, abs=1e-4)
         assert m.geom_bodyid[geomid[0]] == maps.body[v[i], u[i]]
+
+
+def test_strided_ray_casting_samples_the_full_maps(body_model, posed):
+    d, c = posed
+    rc = RaycastMaps(body_model)
+    full = rc(d, c)
+    grid = rc(d, c, stride=3)
+    assert grid.stride == 3 and grid.body.size < full.body.size / 8
+    i, j = np.nonzero(np.ones(grid.body.shape, bool))
+    uv = grid.pixels(i, j).astype(int)
+    np.testing.assert_array_equal(grid.body[i, j], full.body[uv[:, 1], uv[:, 0]])
+    body, depth = grid.lookup(uv + 0.4)  # the nearest grid point
+    np.testing.assert_array_equal(body, grid.body[i, j])
+    assert (grid.lookup(np.array([[-50.0, -50.0]]))[0] == -1).all()
