@@ -71,6 +71,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--render-scale", type=float, default=1.0,
                    help="render limbs this many times longer than the tracked body")  # fmt: skip
     s.add_argument("--clutter", action="store_true", help="a moving textured object behind")
+    s.add_argument("--camera", choices=("follow", "fixed"), default=None,
+                   help="a tracking shot or a fixed camera (default: the motion's)")  # fmt: skip
     s.add_argument("--noise", type=float, default=0.0, help="pixel noise sigma, grey levels")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument(
@@ -144,6 +146,12 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--csv", type=Path, default=None)
     quiet(b)
 
+    io_ = sub.add_parser("iou", help="silhouette IoU of a result with the person's pixels "
+                         "(fixed camera: a background model finds them)")  # fmt: skip
+    io_.add_argument("seq", type=Path)
+    io_.add_argument("result", type=Path)
+    quiet(io_)
+
     x = sub.add_parser("export", help="write a result as BVH or CSV")
     x.add_argument("result", type=Path)
     x.add_argument("-o", "--output", type=Path, required=True, help="motion.bvh or motion.csv")
@@ -202,6 +210,7 @@ def _synth(args) -> int:
         skeleton=args.skeleton,
         render_scale=args.render_scale,
         clutter=args.clutter,
+        camera=args.camera,
         progress=lambda n: bar.update(n),
         **kw,
     )
@@ -394,6 +403,26 @@ def _bench(args) -> int:
     return 0
 
 
+def _iou(args) -> int:
+    from .background import silhouette_iou
+    from .progress import Progress
+    from .result import load_npz
+    from .sequence import Sequence
+
+    res = load_npz(args.result, "result")
+    bar = Progress("iou", len(res["frames"]), _stream(args))
+    scores = silhouette_iou(Sequence(args.seq), res, progress=bar.update)
+    bar.close()
+    low = res["frames"][scores < 0.6]
+    print(f"silhouette IoU       mean {scores.mean():.3f}, min {scores.min():.3f} "
+          f"(frame {int(res['frames'][np.argmin(scores)])})")  # fmt: skip
+    print(
+        f"frames under 0.6     {len(low)}"
+        + (f": {', '.join(map(str, low[:20]))}" if len(low) else "")
+    )
+    return 0
+
+
 def _export(args) -> int:
     from .export import export
     from .result import load_npz
@@ -439,6 +468,7 @@ def _demo(args) -> int:
             skeleton=None,
             render_scale=1.0,
             clutter=False,
+            camera=None,
         )
     )
     print(
@@ -479,6 +509,7 @@ _COMMANDS = {
     "plot": _plot,
     "export": _export,
     "bench": _bench,
+    "iou": _iou,
 }
 
 if __name__ == "__main__":  # pragma: no cover

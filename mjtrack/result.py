@@ -148,6 +148,12 @@ def load_npz(path: str | Path, kind: str) -> dict:
     if "kind" in data and str(data["kind"]) != kind:
         raise MjtrackError(f"{path}: this is a {data['kind']} file, expected a {kind} file")
     keys = RESULT_KEYS if kind == "result" else TRUTH_KEYS
+    if kind == "result":  # keys that early version-1 files lack
+        if "frames" in data:
+            data.setdefault("partial", np.bool_(False))
+            data.setdefault("support", np.ones(len(data["frames"])))
+        if "model_xml" in data and "bodies" not in data:
+            data["bodies"] = np.array(model_of(data).body_names[1:])
     missing = [k for k in keys if k not in data]
     if missing:
         raise MjtrackError(f"{path}: not a {kind} file: missing {', '.join(missing)}")

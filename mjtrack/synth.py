@@ -8,6 +8,7 @@ textured floor. ``synthesise`` writes a sequence folder that ``mjtrack run`` rea
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import math
 from pathlib import Path
@@ -196,6 +197,7 @@ def synthesise(
     skeleton: str | Path | None = None,
     render_scale: float = 1.0,
     clutter: bool = False,
+    camera: str | None = None,
     progress=None,
 ) -> Path:
     """Render a synthetic sequence folder with its settings, camera track and ground truth.
@@ -234,6 +236,8 @@ def synthesise(
         body the settings give the tracker: a body-size mismatch.
     clutter : bool
         Add a textured box that moves to and fro behind the person.
+    camera : {"follow", "fixed"}, optional
+        A tracking shot or a fixed camera (by default the motion's: fixed for the chair).
     progress : callable, optional
         Called with the number of frames written so far.
     """
@@ -257,6 +261,10 @@ def synthesise(
         if frames < 2:
             raise MjtrackError(f"frames: need at least 2, got {frames}")
         mot = generate(model, motion, frames=frames, fps=fps)
+    if camera is not None:
+        if camera not in ("follow", "fixed"):
+            raise MjtrackError(f"--camera must be follow or fixed, not {camera!r}")
+        mot = dataclasses.replace(mot, camera=camera)
     if azimuth is None:
         azimuth = CAMERA_AZIMUTH.get(motion, 25.0)
     cams = camera_path(

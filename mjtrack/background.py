@@ -1,0 +1,117 @@
+"""The person's pixels in a fixed-camera sequence: a background model and foreground masks.
+
+The background is the per-pixel median of frames spread over the sequence (a person who moves
+is somewhere else in most of them); a pixel is foreground where a frame differs from it by more
+than a threshold tied to the background's own noise. Masks are cleaned with a morphological
+opening and closing and kept to their large connected parts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import cv2
+import numpy as np
+
+from .errors import MjtrackError
+
+
+@dataclasses.dataclass(frozen=True)
+class Background:
+    """A median background image (H, W, 3) float32 and the noise level of its frames."""
+
+    image: np.ndarray
+    noise: float
+
+    @classmethod
+    def from_frames(cls, read, indices, *, samples: int = 40) -> Background:
+        """The median of up to ``samples`` frames spread over ``indices``.
+
+        Parameters
+        ----------
+        read : callable
+            Frame index to an RGB (or grey) image array.
+        indices : sequence of int
+            The frames of the sequence.
+        """
+        indices = list(indices)
+        if len(indices) < 3:
+            raise MjtrackError("a background model needs at least 3 frames")
+        picks = np.unique(np.linspace(0, len(indices) - 1, min(samples, len(indices))).astype(int))
+        stack = np.stack([_rgb(read(indices[i])) for i in picks])
+        image = np.median(stack, axis=0).astype(np.float32)
+        # The background's noise: the median absolute deviation of the frames about the median.
+        noise = float(1.4826 * np.median(np.abs(stack - image[None]).max(axis=3)))
+        return cls(image, max(noise, 1.0))
+
+    def mask(self, frame: np.ndarray, *, k: float = 6.0, min_area: float = 0.002) -> np.ndarray:
+        """Foreground (H, W) bool of one frame.
+
+        Parameters
+        ----------
+        k : float
+            A pixel is foreground where some channel differs by more than ``k`` times the noise
+            (and at least 6 grey levels).
+        min_area : float
+            Connected parts smaller than this fraction of the image are dropped.
+        """
+        diff = np.abs(_rgb(frame) - self.image).max(axis=2)
+        fg = (diff > max(k * self.noise, 6.0)).astype(np.uint8)
+        # The opening removes specks but must keep limbs a few pixels wide: its size grows
+        # with the image (3 pixels at 320x240, 5 at 720p).
+        size = max(3, int(round(min(fg.shape) / 150)) | 1)
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+        fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, kernel)
+        fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, kernel, iterations=2)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(fg, connectivity=8)
+        keep = np.zeros(n, bool)
+        keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= min_area * fg.size
+        return keep[labels]
+
+
+def _rgb(image: np.ndarray) -> np.ndarray:
+    a = np.asarray(image)
+    if a.dtype == np.uint16:
+        a = a / 257.0
+    a = a.astype(np.float32)
+    if a.ndim == 2:
+        a = np.repeat(a[..., None], 3, axis=2)
+    return a[..., :3]
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    """Intersection over union of two masks (1 where both are empty)."""
+    union = np.logical_or(a, b).sum()
+    return float(np.logical_and(a, b).sum() / union) if union else 1.0
+
+
+def silhouette_iou(seq, result: dict, *, progress=None) -> np.ndarray:
+    """Per-frame IoU (T,) of the result's projected model with the sequence's foreground.
+
+    For a fixed camera (no camera track): the foreground comes from the median background.
+    """
+    from .camera import Camera
+    from .maps import RaycastMaps
+    from .result import model_of
+
+    cams = [seq.camera_at(f) for f in seq.frames]
+    moved = max(np.abs(c.position - cams[0].position).max() for c in cams)
+    turned = max(np.abs(c.rotation - cams[0].rotation).max() for c in cams)
+    if moved > 1e-3 or turned > 1e-4:
+        raise MjtrackError(
+            f"{seq.settings_path}: the camera moves; silhouette IoU needs a fixed one"
+        )
+    bg = Background.from_frames(seq.source.read, seq.frames)
+    model = model_of(result)
+    maps = RaycastMaps(model)
+    w, h = (int(v) for v in result["camera_size"])
+    out = np.empty(len(result["frames"]))
+    for i, f in enumerate(result["frames"]):
+        cam = Camera(
+            w, h, float(result["camera_focal"]), result["camera_pos"][i], result["camera_rot"][i]
+        )
+        silhouette = maps(model.kinematics(result["qpos"][i]), cam).body >= 0
+        out[i] = iou(silhouette, bg.mask(seq.source.read(int(f))))
+        if progress is not None:
+            progress(i + 1)
+    return out
