@@ -146,6 +146,14 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--csv", type=Path, default=None)
     quiet(b)
 
+    it = sub.add_parser("init", help="write the settings of a folder holding just a video or "
+                        "frames (fixed camera): find the person, fit the start pose")  # fmt: skip
+    it.add_argument("seq", type=Path)
+    it.add_argument("--frame", type=int, default=None, help="the start frame (default: where "
+                    "the person shows tallest)")  # fmt: skip
+    it.add_argument("--fovy", type=float, default=50.0, help="vertical field of view, degrees")
+    it.add_argument("--height", type=float, default=1.70, help="the person's height, m")
+
     io_ = sub.add_parser("iou", help="silhouette IoU of a result with the person's pixels "
                          "(fixed camera: a background model finds them)")  # fmt: skip
     io_.add_argument("seq", type=Path)
@@ -403,6 +411,19 @@ def _bench(args) -> int:
     return 0
 
 
+def _init(args) -> int:
+    from .init import initialise
+    from .settings import SETTINGS_FILE
+
+    if (args.seq / SETTINGS_FILE).exists():
+        raise MjtrackError(f"{args.seq / SETTINGS_FILE}: already there; remove it to set up again")
+    out = initialise(args.seq, frame=args.frame, fovy=args.fovy, height=args.height)
+    print(f"start frame {out['frame']}: silhouette fit IoU {out['iou']:.3f}")
+    overlay = args.seq / f"init_{out['frame']:06d}.png"
+    print(f"wrote {args.seq / SETTINGS_FILE} and {overlay}")
+    return 0
+
+
 def _iou(args) -> int:
     from .background import silhouette_iou
     from .progress import Progress
@@ -510,6 +531,7 @@ _COMMANDS = {
     "export": _export,
     "bench": _bench,
     "iou": _iou,
+    "init": _init,
 }
 
 if __name__ == "__main__":  # pragma: no cover

@@ -212,6 +212,8 @@ def check_settings(data: dict, *, where: str) -> dict:
 
 
 def _toml_value(v) -> str:
+    if hasattr(v, "item") and not isinstance(v, (list, tuple, str)):  # numpy scalars
+        v = v.item()
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int):

@@ -1,0 +1,193 @@
+"""``mjtrack init``: write a sequence's settings from its frames alone (fixed camera).
+
+The person's pixels come from a median background model. A level camera is assumed (its field
+of view given, or 50 degrees); the person's height in pixels gives their distance (for a body of
+the given height), the row of their feet the camera's height, and the drift of their pixels over
+the sequence the way they walk. The start pose is then fitted so that the rendered silhouette
+covers the person's (coordinate search on the intersection over union, proximal joints first).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .background import Background, iou
+from .body import BodySize
+from .camera import Camera
+from .errors import MjtrackError
+from .frames import IMAGE_SUFFIXES, VIDEO_SUFFIXES, FrameSource
+from .maps import RaycastMaps
+from .model import BodyModel
+from .settings import SETTINGS_FILE, format_settings
+
+#: Joints searched in the fit, in order (the trunk and thighs first), with their steps (deg).
+FIT_JOINTS = (("root_pitch", 4.0), ("waist_flex", 4.0), ("left_hip_flex", 6.0),
+              ("right_hip_flex", 6.0), ("left_knee", 8.0), ("right_knee", 8.0),
+              ("left_shoulder_flex", 8.0), ("right_shoulder_flex", 8.0), ("left_elbow", 10.0),
+              ("right_elbow", 10.0))  # fmt: skip
+
+
+def find_frames(folder: Path) -> str:
+    """The frames entry for a folder holding a video or a frames/ folder."""
+    if (folder / "frames").is_dir():
+        return "frames"
+    videos = sorted(p.name for p in folder.iterdir() if p.suffix.lower() in VIDEO_SUFFIXES)
+    if len(videos) == 1:
+        return videos[0]
+    images = [p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES]
+    if images:
+        return "."
+    raise MjtrackError(f"{folder}: no video and no frames/ folder to set up"
+                       + (f" (several videos: {', '.join(videos)})" if videos else ""))  # fmt: skip
+
+
+def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50.0,
+               height: float = 1.70, fps: float | None = None) -> dict:  # fmt: skip
+    """Fit the model to ``frame`` (the frame where the person shows most, by default).
+
+    Returns a dict with the settings written, the fit's IoU, and the overlay image.
+    """
+    from .overlay import draw_outline
+
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise MjtrackError(f"{folder}: no such folder")
+    frames_entry = find_frames(folder)
+    source = FrameSource(folder / frames_entry)
+    first = source.read(source.indices[0])
+    H, W = first.shape[:2]
+    bg = Background.from_frames(source.read, source.indices)
+    masks = {}
+    step = max(1, len(source.indices) // 40)
+    for i in source.indices[::step]:
+        masks[i] = bg.mask(source.read(i))
+    if frame is None:
+        frame = max(masks, key=lambda i: _height_px(masks[i]))
+    elif frame not in source.indices:
+        raise MjtrackError(f"--frame {frame}: not a frame of {folder / frames_entry}")
+    mask = masks.get(frame)
+    if mask is None:
+        mask = bg.mask(source.read(frame))
+    if mask.sum() < 100:
+        raise MjtrackError(f"{folder}: no person found in frame {frame} (the background model "
+                           "shows nothing moving there)")  # fmt: skip
+    rows, cols = np.nonzero(mask)
+    top, bottom = rows.min(), rows.max()
+    cx, cy = (W - 1) / 2, (H - 1) / 2
+    focal = 0.5 * H / math.tan(math.radians(fovy) / 2)
+    size = BodySize.from_height(height)
+    # Distance from the standing height in pixels (the chosen frame is the tallest).
+    distance = focal * height / max(bottom - top, 1)
+    cam_height = (bottom - cy) * distance / focal  # the feet are on the floor at z = 0
+    camera = Camera.look_at([0.0, -distance, cam_height], [0.0, 0.0, cam_height], width=W,
+                            height=H, focal=focal)  # fmt: skip
+    # Where the person stands: the centre column of the mask, on the floor.
+    u = float(np.median(cols))
+    x = (u - cx) * distance / focal
+    yaw = _walking_direction(masks)
+    model = BodyModel.from_size(size)
+    names = {"root_x": x, "root_y": 0.0, "root_z": size.hip_height, "root_yaw": math.degrees(yaw)}
+    q = model.qpos_from_named(names, degrees=True)
+    q, score = _fit(model, q, camera, mask)
+    settings = {
+        "sequence": {"frames": frames_entry, "fps": float(fps or getattr(source, "fps", None) or 30.0)},
+        "camera": {"width": W, "height": H, "fovy": float(fovy),
+                   "position": [0.0, round(-distance, 4), round(cam_height, 4)],
+                   "look_at": [0.0, 0.0, round(cam_height, 4)], "up": [0.0, 0.0, 1.0]},
+        "body": {"model": "bundled", "height": float(height)},
+        "track": {"params": "side", "start": int(frame), "direction": "both"},
+        "pose": {k: round(v, 3) for k, v in model.named(q, degrees=True).items()},
+    }  # fmt: skip
+    comments = {
+        "sequence": f"Written by mjtrack init (silhouette fit IoU {score:.3f} in frame {frame})."
+    }
+    text = format_settings(settings, comments)
+    from .io import write_image, write_text
+
+    write_text(folder / SETTINGS_FILE, text)
+    overlay = draw_outline(source.read(frame), model, q, camera)
+    write_image(folder / f"init_{frame:06d}.png", overlay)
+    return {"settings": settings, "iou": score, "frame": frame}
+
+
+def _height_px(mask: np.ndarray) -> int:
+    rows = np.flatnonzero(mask.any(axis=1))
+    return int(rows.max() - rows.min()) if len(rows) else 0
+
+
+def _walking_direction(masks: dict) -> float:
+    """Yaw (rad): 0 when the person moves to the right of the image, pi to the left."""
+    centres = [(i, np.nonzero(m)[1].mean()) for i, m in sorted(masks.items()) if m.sum() > 100]
+    if len(centres) < 2:
+        return 0.0
+    t, u = np.array(centres).T
+    slope = np.polyfit(t, u, 1)[0]
+    return 0.0 if slope >= 0 else math.pi
+
+
+def _fit(model: BodyModel, q: np.ndarray, camera: Camera, mask: np.ndarray):
+    """Coordinate search of the pose (root position and the main joints) on silhouette overlap.
+
+    The score is the IoU less a chamfer term (the mean distance, pixels, from the person's
+    pixels to the model's and back), which still tells a limb where to go when it does not
+    overlap its image at all.
+    """
+    import cv2
+
+    maps = RaycastMaps(model)
+    to_mask = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 3)
+    mask_rows = np.nonzero(mask)
+
+    def overlap(qq):
+        sil = maps(model.kinematics(qq), camera).body >= 0
+        if not sil.any():
+            return -1e9, 0.0
+        to_model = cv2.distanceTransform((~sil).astype(np.uint8), cv2.DIST_L2, 3)
+        chamfer = to_model[mask_rows].mean() + to_mask[sil].mean()
+        u = iou(sil, mask)
+        return u - 0.02 * chamfer, u
+
+    def score(qq):
+        return overlap(qq)[0]
+
+    best = score(q)
+    adr = {n: model.model.jnt_qposadr[model.joint_id(n)] for n, _ in FIT_JOINTS}
+    # A grid over each joint's range first: a leg hidden behind the other must jump to the
+    # other side before it covers anything (the score is not convex in it).
+    for _ in range(2):
+        for name, _step in FIT_JOINTS:
+            lo, hi = model.model.jnt_range[model.joint_id(name)]
+            lo, hi = max(lo, -0.6), min(hi, 1.6)
+            for value in np.linspace(lo, hi, 9):
+                trial = q.copy()
+                trial[adr[name]] = value
+                s = score(trial)
+                if s > best + 1e-4:
+                    q, best = trial, s
+    moves = [("root_x", 0.05), ("root_z", 0.03), ("root_y", 0.15)]
+    for scale in (1.0, 0.5, 0.25):
+        improved = True
+        rounds = 0
+        while improved and rounds < 4:
+            improved = False
+            rounds += 1
+            for name, step in moves:
+                a = model.model.jnt_qposadr[model.joint_id(name)]
+                for sign in (1, -1):
+                    trial = q.copy()
+                    trial[a] += sign * step * scale
+                    s = score(trial)
+                    if s > best + 1e-4:
+                        q, best, improved = trial, s, True
+            for name, step_deg in FIT_JOINTS:
+                for sign in (1, -1):
+                    trial = q.copy()
+                    trial[adr[name]] += sign * math.radians(step_deg) * scale
+                    model.clip_to_range(trial)
+                    s = score(trial)
+                    if s > best + 1e-4:
+                        q, best, improved = trial, s, True
+    return q, overlap(q)[1]

@@ -1,0 +1,36 @@
+"""mjtrack init: settings from the frames alone (fixed camera), by fitting the silhouette."""
+
+import tomllib
+
+import numpy as np
+
+from mjtrack.cli import main
+from mjtrack.synth import synthesise
+
+
+def test_init_finds_the_person_and_fits_the_start_pose(tmp_path, capsys):
+    seq = synthesise(
+        tmp_path / "seq", frames=40, camera="fixed", azimuth=0, distance=5, elevation=0
+    )
+    truth_settings = tomllib.loads((seq / "sequence.toml").read_text())
+    (seq / "sequence.toml").unlink()
+    (seq / "camera_track.csv").unlink()
+    (seq / "truth.npz").unlink()
+    assert main(["init", str(seq), "--fovy", "45"]) == 0
+    out = capsys.readouterr().out
+    fit = float(out.split("IoU ")[1].split()[0])
+    assert fit > 0.7, out
+    s = tomllib.loads((seq / "sequence.toml").read_text())
+    true_cam = np.array(truth_settings["camera"]["position"])
+    cam = np.array(s["camera"]["position"])
+    person = np.array([s["pose"]["root_x"], s["pose"]["root_y"]])
+    # The distance from the camera to the person, within 10 %.
+    true_distance = -true_cam[1]
+    assert (
+        abs(np.hypot(person[0] - cam[0], person[1] - cam[1]) - true_distance) < 0.1 * true_distance
+    )
+    assert list((seq).glob("init_*.png"))
+    # The settings it wrote are a valid sequence to track.
+    assert main(["run", str(seq), "-q", "--direction", "forward"]) == 0
+    assert main(["init", str(seq)]) == 2  # it will not overwrite settings
+    assert "already there" in capsys.readouterr().err
