@@ -1,10 +1,9 @@
 """mjtrack init: settings from the frames alone (fixed camera), by fitting the silhouette."""
 
-import tomllib
-
 import numpy as np
 
 from mjtrack.cli import main
+from mjtrack.settings import tomllib
 from mjtrack.synth import synthesise
 
 

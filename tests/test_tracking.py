@@ -39,7 +39,7 @@ def test_side_profile_tracks_walking(synth_seq):
 def test_backward_and_both_directions_join_into_one_series(synth_seq):
     seq_dir = synth_seq("walk", frames=30)
     truth = load_npz(seq_dir / "truth.npz", "truth")
-    import tomllib
+    from mjtrack.settings import tomllib
 
     # Start in the middle (the start pose from the truth): track back to 0 and on to the end.
     seq = Sequence(seq_dir)
