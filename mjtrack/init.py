@@ -64,8 +64,9 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
     step = max(1, len(source.indices) // 40)
     for i in source.indices[::step]:
         masks[i] = bg.mask(source.read(i))
-    if frame is None:
-        frame = max(masks, key=lambda i: _height_px(masks[i]))
+    if frame is None:  # the tallest view of the person that the image holds whole
+        whole = {i: m for i, m in masks.items() if not (m[:, :3].any() or m[:, -3:].any())}
+        frame = max(whole or masks, key=lambda i: _height_px(masks[i]))
     elif frame not in source.indices:
         raise MjtrackError(f"--frame {frame}: not a frame of {folder / frames_entry}")
     mask = masks.get(frame)
