@@ -2,8 +2,10 @@
 
 The background is the per-pixel median of frames spread over the sequence (a person who moves
 is somewhere else in most of them); a pixel is foreground where a frame differs from it by more
-than a threshold tied to the background's own noise. Masks are cleaned with a morphological
-opening and closing and kept to their large connected parts.
+than a threshold tied to the background's own noise, unless it is the background in shadow:
+somewhat darker, of the same chromaticity (the test of Horprasert et al. 1999 and Cucchiara et
+al. 2003, in its simplest form). Masks are cleaned with a morphological opening and closing and
+kept to their large connected parts.
 """
 
 from __future__ import annotations
@@ -44,7 +46,15 @@ class Background:
         noise = float(1.4826 * np.median(np.abs(stack - image[None]).max(axis=3)))
         return cls(image, max(noise, 1.0))
 
-    def mask(self, frame: np.ndarray, *, k: float = 6.0, min_area: float = 0.002) -> np.ndarray:
+    def mask(
+        self,
+        frame: np.ndarray,
+        *,
+        k: float = 6.0,
+        min_area: float = 0.002,
+        shadow: tuple[float, float] = (0.65, 0.96),
+        chroma: float = 0.025,
+    ) -> np.ndarray:
         """Foreground (H, W) bool of one frame.
 
         Parameters
@@ -54,9 +64,21 @@ class Background:
             (and at least 6 grey levels).
         min_area : float
             Connected parts smaller than this fraction of the image are dropped.
+        shadow : (low, high)
+            A pixel whose brightness is this fraction of the background's, with the same
+            chromaticity (within ``chroma``), is background in shadow; ``None`` for no test.
         """
-        diff = np.abs(_rgb(frame) - self.image).max(axis=2)
-        fg = (diff > max(k * self.noise, 6.0)).astype(np.uint8)
+        rgb = _rgb(frame)
+        diff = np.abs(rgb - self.image).max(axis=2)
+        fg = diff > max(k * self.noise, 6.0)
+        if shadow is not None:
+            total = rgb.sum(axis=2)
+            bg_total = self.image.sum(axis=2) + 1e-3
+            ratio = total / bg_total
+            shift = np.abs(rgb / (total[..., None] + 1e-3) - self.image / bg_total[..., None])
+            dim = (ratio > shadow[0]) & (ratio < shadow[1]) & (shift.max(axis=2) < chroma)
+            fg &= ~(dim & self._same_texture(total / 3, bg_total / 3))
+        fg = fg.astype(np.uint8)
         # The opening removes specks but must keep limbs a few pixels wide: its size grows
         # with the image (3 pixels at 320x240, 5 at 720p).
         size = max(3, int(round(min(fg.shape) / 150)) | 1)
@@ -67,6 +89,24 @@ class Background:
         keep = np.zeros(n, bool)
         keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= min_area * fg.size
         return keep[labels]
+
+    def _same_texture(self, grey: np.ndarray, bg: np.ndarray) -> np.ndarray:
+        """Where a frame's local pattern is the background's (a shadow keeps the texture it
+        falls on; a person in front hides it): normalised correlation of windows a little
+        wider than the opening, or both windows flat."""
+        size = max(5, int(round(min(grey.shape) / 60)) | 1)
+
+        def box(x):
+            return cv2.boxFilter(x, cv2.CV_32F, (size, size))
+
+        g, b = grey.astype(np.float32), bg.astype(np.float32)
+        mg, mb = box(g), box(b)
+        vg = np.maximum(box(g * g) - mg * mg, 0)
+        vb = np.maximum(box(b * b) - mb * mb, 0)
+        ncc = (box(g * b) - mg * mb) / np.sqrt(vg * vb + 1e-6)
+        flat = (2 * self.noise) ** 2
+        # A flat window stays flat in shadow, with its variance scaled by the dimming.
+        return (ncc > 0.5) | ((vb < flat) & (vg < flat))
 
 
 def _rgb(image: np.ndarray) -> np.ndarray:
@@ -94,14 +134,11 @@ def silhouette_iou(seq, result: dict, *, progress=None) -> np.ndarray:
     from .maps import RaycastMaps
     from .result import model_of
 
-    cams = [seq.camera_at(f) for f in seq.frames]
-    moved = max(np.abs(c.position - cams[0].position).max() for c in cams)
-    turned = max(np.abs(c.rotation - cams[0].rotation).max() for c in cams)
-    if moved > 1e-3 or turned > 1e-4:
+    if not seq.fixed_camera:
         raise MjtrackError(
             f"{seq.settings_path}: the camera moves; silhouette IoU needs a fixed one"
         )
-    bg = Background.from_frames(seq.source.read, seq.frames)
+    masks = seq.masks()
     model = model_of(result)
     maps = RaycastMaps(model)
     w, h = (int(v) for v in result["camera_size"])
@@ -111,7 +148,7 @@ def silhouette_iou(seq, result: dict, *, progress=None) -> np.ndarray:
             w, h, float(result["camera_focal"]), result["camera_pos"][i], result["camera_rot"][i]
         )
         silhouette = maps(model.kinematics(result["qpos"][i]), cam).body >= 0
-        out[i] = iou(silhouette, bg.mask(seq.source.read(int(f))))
+        out[i] = iou(silhouette, masks(int(f)))
         if progress is not None:
             progress(i + 1)
     return out

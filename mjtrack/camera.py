@@ -97,6 +97,11 @@ class Camera:
         """Principal point (cx, cy), pixels."""
         return (self.width - 1) / 2, (self.height - 1) / 2
 
+    def resized(self, width: int, height: int) -> Camera:
+        """The same camera for the image resized to ``width`` x ``height`` (pixel centres
+        scale about the image centre, as ``cv2.resize`` maps them)."""
+        return Camera(width, height, self.focal * width / self.width, self.position, self.rotation)
+
     def to_camera(self, points: np.ndarray) -> np.ndarray:
         """World points (N, 3), m, to camera coordinates (N, 3), m."""
         return (np.asarray(points) - self.position) @ self.rotation.T

@@ -99,6 +99,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="write a checkpoint every N frames (beside the result)")  # fmt: skip
     r.add_argument("--resume", action="store_true",
                    help="continue from the checkpoint of an interrupted run")  # fmt: skip
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a [track] setting, e.g. --set silhouette=0")  # fmt: skip
     quiet(r)
 
     e = sub.add_parser("eval", help="accuracy of a result against ground truth")
@@ -227,13 +229,13 @@ def _synth(args) -> int:
     return 0
 
 
-def _track(seq_path: Path, out: Path, *, stream=None, **kw):
+def _track(seq_path: Path, out: Path, *, stream=None, overrides=None, **kw):
     """Track a sequence and write the result (also when interrupted: a partial result)."""
     from .progress import Progress
     from .run import run_sequence, write_result
     from .sequence import Sequence
 
-    seq = Sequence(seq_path)
+    seq = Sequence(seq_path, track=overrides)
     bar = Progress("track", len(seq.frames) - 1, stream)
     warnings = []
     res = run_sequence(seq, warn=warnings.append, on_frame=lambda log: bar.update(), **kw)
@@ -267,9 +269,12 @@ def _summary(res) -> str:
 
 
 def _run(args) -> int:
+    from .settings import parse_override
+
     out = args.output or args.seq / "result.npz"
     checkpoint = out.with_name(out.stem + ".checkpoint.npz")
-    seq, res = _track(args.seq, out, params=args.params, start=args.start,
+    overrides = dict(parse_override(s) for s in args.set)
+    seq, res = _track(args.seq, out, params=args.params, start=args.start, overrides=overrides,
                       direction=args.direction, on_lost=args.on_lost, checkpoint=checkpoint,
                       checkpoint_every=args.checkpoint_every, resume=args.resume,
                       stream=_stream(args))  # fmt: skip

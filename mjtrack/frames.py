@@ -28,6 +28,8 @@ class FrameSource:
         self.path = Path(path)
         self._video = None
         self._next = 0
+        self._recent: dict[int, np.ndarray] = {}  # the last few frames read (grey and masks
+        # of one frame then need one read)
         self.size: tuple[int, int] | None = None  # (width, height) once known
         if self.path.is_dir():
             files = [p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES]
@@ -70,7 +72,21 @@ class FrameSource:
         return f"{self.path} frame {index}"
 
     def read(self, index: int) -> np.ndarray:
-        """The frame as stored: (H, W) or (H, W, C) array, uint8 or uint16 (RGB order)."""
+        """The frame as stored: (H, W) or (H, W, C) array, uint8 or uint16 (RGB order).
+
+        The last few frames read are kept, so reading a frame again soon costs nothing; treat
+        the array as read-only.
+        """
+        if index in self._recent:
+            return self._recent[index]
+        img = self._read(index)
+        img.flags.writeable = False
+        self._recent[index] = img
+        while len(self._recent) > 4:
+            del self._recent[next(iter(self._recent))]
+        return img
+
+    def _read(self, index: int) -> np.ndarray:
         if self._files is not None:
             if index not in self._files:
                 raise MjtrackError(f"{self.path}: there is no frame {index}")

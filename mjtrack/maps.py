@@ -50,6 +50,8 @@ class Maps:
     def lookup(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Body ids and depths (N,) at the grid points nearest to pixels ``uv`` (N, 2)."""
         h, w = self.body.shape
+        if h == 0 or w == 0:  # the model is out of view
+            return np.full(len(uv), -1, self.body.dtype), np.full(len(uv), np.inf, np.float32)
         j = np.round((np.nan_to_num(uv[:, 0], nan=-1e9) - self.u0) / self.stride)
         i = np.round((np.nan_to_num(uv[:, 1], nan=-1e9) - self.v0) / self.stride)
         inside = (i >= 0) & (i < h) & (j >= 0) & (j < w)

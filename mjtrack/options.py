@@ -85,6 +85,10 @@ class TrackOptions:
         Weight of the rows that compare with the start frame's appearance of the body (the
         anchor, see :meth:`Tracker.set_reference`) against the frame-to-frame rows; 0 for the
         paper's frame-to-frame tracking alone.
+    silhouette, silhouette_gain, silhouette_samples, off_person : float, float, int, float
+        With the person's pixels known (a fixed camera's foreground): the weight of the rows
+        that draw the model's outline onto the person's, their gain (grey levels per pixel of
+        misfit), how many, and the weight left to brightness rows that fall off the person.
     anchor_samples : int
         Anchor rows per frame (at most).
     anchor_depth_tol : float
@@ -129,6 +133,10 @@ class TrackOptions:
     hold_hidden: bool = False
     symmetry_sigma: float = 0.1
     anchor: float = 0.5
+    silhouette: float = 1.0
+    silhouette_gain: float = 4.0
+    silhouette_samples: int = 600
+    off_person: float = 0.1
     anchor_samples: int = 1000
     anchor_depth_tol: float = 0.02
     seed_step: float = 0.06

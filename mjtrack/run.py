@@ -18,6 +18,9 @@ from .series import Series, Track, load_checkpoint
 from .settings import format_settings
 from .tracker import Tracker
 
+#: The longer side of the frames as tracked, pixels (``[track] work_size``; 0 for full size).
+WORK_SIZE = 640
+
 
 @dataclasses.dataclass(frozen=True)
 class RunResult:
@@ -98,9 +101,16 @@ def run_sequence(
         where="--params" if params is not None else f"{where} params",
     )
     opts = seq.track_options(**(options or {}))
-    tracker = Tracker(seq.model, pset, options=opts, warn=warn, fps=seq.fps)
+    # Large frames are tracked at a working size (the result's cameras are the frames' own).
+    size = seq.work_size(int(ts.get("work_size", WORK_SIZE)))
+    load, camera_at, _ = seq.resized(size)
+    # A fixed camera gives the person's pixels (a median background): the silhouette rows.
+    masks = seq.masks(size) if seq.fixed_camera and opts.silhouette > 0 else None
+    if masks is not None:
+        masks = _checked_masks(seq, masks, q0, camera_at(start), start, warn)
+    tracker = Tracker(seq.model, pset, options=opts, warn=warn, fps=seq.fps, masks=masks)
     frames = seq.frames if frames is None else frames
-    series = Series(tracker, frames, seq.load, seq.camera_at, q0, start=start,
+    series = Series(tracker, frames, load, camera_at, q0, start=start,
                     direction=direction, on_lost=on_lost)  # fmt: skip
     fingerprint = _fingerprint(seq, spec, start, direction, opts, frames, on_lost)
     if resume:
@@ -125,6 +135,27 @@ def run_sequence(
     settings["track"] = {**ts, "params": spec, "start": start, "direction": direction, "side": side}
     arrays = result_arrays(seq, tr, pset, settings)
     return RunResult(tr, pset, arrays)
+
+
+#: The least IoU of the start pose's silhouette with the start frame's foreground for the
+#: foreground to be used (below it, the background model holds the person, or the pose is off).
+MASK_MIN_IOU = 0.5
+
+
+def _checked_masks(seq: Sequence, masks, q0, camera, start: int, warn):
+    """``masks``, if the start frame's foreground matches the start pose, else None (warned)."""
+    from .background import iou
+    from .maps import RaycastMaps
+
+    model = RaycastMaps(seq.model)(seq.model.kinematics(q0), camera).body >= 0
+    score = iou(model, masks(start))
+    if score >= MASK_MIN_IOU:
+        return masks
+    if warn is not None:
+        warn(f"{seq.folder}: the foreground of frame {start} matches the start pose with IoU "
+             f"{score:.2f} < {MASK_MIN_IOU} (a person who hardly moves is part of the median "
+             "background, or the pose is off): tracking without silhouette rows")  # fmt: skip
+    return None
 
 
 def _fingerprint(seq: Sequence, spec, start, direction, opts, frames, on_lost) -> str:

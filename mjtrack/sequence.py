@@ -16,6 +16,7 @@ import dataclasses
 import math
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from .body import BodySize
@@ -24,7 +25,7 @@ from .errors import MjtrackError
 from .frames import FrameSource
 from .model import BodyModel
 from .options import TrackOptions
-from .settings import SCHEMA, SETTINGS_FILE, read_settings
+from .settings import SCHEMA, SETTINGS_FILE, check_value, read_settings
 
 TRACK_OPTION_KEYS = tuple(f.name for f in dataclasses.fields(TrackOptions))
 CAMERA_TRACK_HEADER = ("frame", "x", "y", "z", "look_x", "look_y", "look_z")
@@ -37,9 +38,11 @@ class Sequence:
     ----------
     folder : str or Path
         The sequence folder, holding ``sequence.toml``.
+    track : dict, optional
+        ``[track]`` values that override the file's (checked as the file's are).
     """
 
-    def __init__(self, folder: str | Path):
+    def __init__(self, folder: str | Path, *, track: dict | None = None):
         self.folder = Path(folder)
         if not self.folder.exists():
             raise MjtrackError(f"{self.folder}: no such sequence folder")
@@ -49,6 +52,10 @@ class Sequence:
             )
         self.settings_path = self.folder / SETTINGS_FILE
         s = read_settings(self.settings_path)
+        if track:
+            for key, value in track.items():
+                check_value("track", key, value, where=f"{self.settings_path} (overrides)")
+            s = {**s, "track": {**s.get("track", {}), **track}}
         self.settings = s
         where = str(self.settings_path)
         self.fps = float(s["sequence"]["fps"])
@@ -68,6 +75,7 @@ class Sequence:
         except MjtrackError as exc:
             raise MjtrackError(f"{where}: [camera] {exc}") from None
         self._track: dict[int, Camera] | None = None
+        self._background: dict = {}  # frame size -> Background
         if "track" in cam:
             self._track = self._read_camera_track(self.folder / cam["track"])
         self.model = self._body_model()
@@ -144,6 +152,69 @@ class Sequence:
                 f"the settings say {self.width}x{self.height}"
             )
         return img
+
+    @property
+    def fixed_camera(self) -> bool:
+        """True where one camera pose holds for every frame (no camera track, or a still one)."""
+        if self._track is None:
+            return True
+        first = self._track[self.frames[0]]
+        return all(
+            np.abs(c.position - first.position).max() <= 1e-6
+            and np.abs(c.rotation - first.rotation).max() <= 1e-9
+            for c in self._track.values()
+        )
+
+    def work_size(self, longest: int) -> tuple[int, int]:
+        """The frame size (width, height) with the longer side at most ``longest`` (0: as is)."""
+        s = 1.0 if longest <= 0 else min(1.0, longest / max(self.width, self.height))
+        return max(8, round(self.width * s)), max(8, round(self.height * s))
+
+    def resized(self, size: tuple[int, int]):
+        """``(load, camera_at, read)`` for frames resized to ``size`` (width, height)."""
+        if size == (self.width, self.height):
+            return self.load, self.camera_at, self.source.read
+
+        def load(frame: int) -> np.ndarray:
+            return cv2.resize(self.load(frame), size, interpolation=cv2.INTER_AREA)
+
+        def camera_at(frame: int) -> Camera:
+            return self.camera_at(frame).resized(*size)
+
+        def read(frame: int) -> np.ndarray:
+            return cv2.resize(self.source.read(frame), size, interpolation=cv2.INTER_AREA)
+
+        return load, camera_at, read
+
+    def masks(self, size: tuple[int, int] | None = None):
+        """Frame index to the person's pixels (H, W) bool, from a median background.
+
+        For a fixed camera only; the background is built on the first call (it reads frames
+        spread over the whole sequence), and the last few masks are kept.
+
+        Parameters
+        ----------
+        size : (width, height), optional
+            Masks of the frames resized to this size (default: the frames' own).
+        """
+        if not self.fixed_camera:
+            raise MjtrackError(f"{self.settings_path}: the camera moves; no background model")
+        from .background import Background
+
+        size = size or (self.width, self.height)
+        read = self.resized(size)[2]
+        if self._background.get(size) is None:
+            self._background[size] = Background.from_frames(read, self.frames)
+        bg, recent = self._background[size], {}
+
+        def mask(frame: int) -> np.ndarray:
+            if frame not in recent:
+                recent[frame] = bg.mask(read(frame))
+                while len(recent) > 4:
+                    del recent[next(iter(recent))]
+            return recent[frame]
+
+        return mask
 
     def track_options(self, **overrides) -> TrackOptions:
         kw = {k: v for k, v in self.track_settings.items() if k in TRACK_OPTION_KEYS}

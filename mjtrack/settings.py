@@ -133,6 +133,11 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "mirror": _choice("auto", "half-period", "copy", "none"),
         "symmetry_sigma": _number(0, 10, lo_open=True),
         "anchor": _number(0, 1e3),
+        "work_size": _integer(0, 16384),
+        "silhouette": _number(0, 1e3),
+        "silhouette_gain": _number(0, 1e3, lo_open=True),
+        "silhouette_samples": _integer(0, 100_000),
+        "off_person": _number(0, 1),
         "anchor_samples": _integer(0, 1_000_000),
         "anchor_depth_tol": _number(0, 1, lo_open=True),
         "seed_step": _number(0, 1, lo_open=True),
@@ -171,6 +176,34 @@ def read_settings(path: str | Path) -> dict:
     return check_settings(data, where=str(path))
 
 
+def parse_override(text: str, *, table: str = "track") -> tuple[str, Any]:
+    """``KEY=VALUE`` (a TOML value) from the command line, checked as ``[table] KEY`` is.
+
+    >>> parse_override("silhouette=0")
+    ('silhouette', 0)
+    """
+    key, sep, value = text.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise MjtrackError(f"--set {text}: expected KEY=VALUE (a [{table}] key)")
+    try:
+        parsed = tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value.strip()  # a bare word: a string
+    check_value(table, key, parsed, where=f"--set {text}")
+    return key, parsed
+
+
+def check_value(table: str, key: str, value: Any, *, where: str) -> None:
+    """Check one ``[table] key`` value (not [pose], not [body.size])."""
+    keys = SCHEMA[table]
+    if key not in keys:
+        raise unknown_name("key", key, list(keys), where=f"{where}: [{table}]")
+    problem = keys[key](value)
+    if problem:
+        raise MjtrackError(f"{where}: [{table}] {key}: expected {problem}, got {value!r}")
+
+
 def check_settings(data: dict, *, where: str) -> dict:
     """Check parsed settings against :data:`SCHEMA` (see :func:`read_settings`)."""
     for table, value in data.items():
@@ -199,9 +232,7 @@ def check_settings(data: dict, *, where: str) -> dict:
                             f"{where}: [body.size] {sk}: expected {problem}, got {sv!r}"
                         )
                 continue
-            problem = check(v)
-            if problem:
-                raise MjtrackError(f"{where}: [{table}] {key}: expected {problem}, got {v!r}")
+            check_value(table, key, v, where=where)
         for key in REQUIRED.get(table, ()):
             if key not in section:
                 raise MjtrackError(f"{where}: [{table}] {key} is missing")

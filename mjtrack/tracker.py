@@ -54,7 +54,7 @@ class _Samples:
     local: np.ndarray  # (N, 3) positions in their body frames
     groups: np.ndarray  # (N,) equalisation groups
     depth: np.ndarray  # (N,) camera depth in frame t, m
-    kind: np.ndarray  # (N,) 0: template from frame t, 1: from the start frame (the anchor)
+    kind: np.ndarray  # (N,) 0: frame t's brightness, 1: the start frame's (anchor), 2: outline
 
     def __len__(self) -> int:
         return len(self.bodies)
@@ -85,17 +85,18 @@ class _Level:
     kinds: tuple  # (kind, rows) pairs for the robust scale of each kind of row
     groups: tuple  # jacobian.group_rows of the bodies
     anchor_parts: np.ndarray  # part index of each anchor row, for their gain and offset
+    outline: np.ndarray  # (N,) bool: outline rows, which sample the silhouette's distance field
+    stack_sil: np.ndarray | None  # frame t+1's signed distance to the person, smoothed
 
     @classmethod
-    def make(cls, samples, template, stack1, eq_w, stride):
+    def make(cls, samples, template, stack1, eq_w, stride, stack_sil=None):
         idx = np.arange(0, len(samples), stride)
         sub = samples.subset(idx)
-        kinds = tuple((k, sub.kind == k) for k in (0, 1) if np.any(sub.kind == k))
+        kinds = tuple((k, sub.kind == k) for k in (0, 1, 2) if np.any(sub.kind == k))
         anchor = sub.kind == 1
         parts = np.unique(sub.groups[anchor], return_inverse=True)[1]
-        return cls(
-            sub, template[idx], stack1, eq_w[idx], anchor, kinds, group_rows(sub.bodies), parts
-        )
+        return cls(sub, template[idx], stack1, eq_w[idx], anchor, kinds, group_rows(sub.bodies),
+                   parts, sub.kind == 2, stack_sil)  # fmt: skip
 
 
 @dataclasses.dataclass
@@ -158,6 +159,10 @@ class Tracker:
         Receives warning messages (one line each); by default they are dropped.
     fps : float
         Frames per second (sets the range of gait periods the symmetry prior looks for).
+    masks : callable, optional
+        Frame index to the person's pixels (H, W) bool (a fixed camera's foreground): then the
+        model's outline is drawn to the person's (the silhouette rows) and brightness rows off
+        the person count less.
     """
 
     def __init__(
@@ -168,9 +173,11 @@ class Tracker:
         options: TrackOptions | None = None,
         warn: Callable[[str], None] | None = None,
         fps: float = 30.0,
+        masks: Callable[[int], np.ndarray] | None = None,
     ):
         self.model = model
         self.fps = fps
+        self.masks = masks
         self.params = params
         self.options = options or TrackOptions()
         self.warn = warn or (lambda msg: None)
@@ -443,6 +450,41 @@ class Tracker:
         local = np.einsum("nji,nj->ni", xmat, points - data.xpos[bodies])
         return _Samples(uv, bodies, local, bodies, depth, np.zeros(len(i), np.int8))
 
+    def _outline(self, maps, data: mujoco.MjData, camera: Camera, frame: int) -> _Samples:
+        """Points on the model's outline in frame t (silhouette rows, kind 2)."""
+        fg = maps.body >= 0
+        if min(fg.shape) < 3:
+            return _Samples(*(np.zeros((0, 2)), np.zeros(0, int), np.zeros((0, 3)), np.zeros(0, int),
+                              np.zeros(0), np.zeros(0, np.int8)))  # fmt: skip
+        edge = fg.copy()
+        edge[1:-1, 1:-1] &= ~(fg[:-2, 1:-1] & fg[2:, 1:-1] & fg[1:-1, :-2] & fg[1:-1, 2:])
+        i, j = np.nonzero(edge)
+        n = self.options.silhouette_samples
+        if len(i) > n:
+            rng = np.random.default_rng([self.options.seed, frame, 3])
+            keep = np.sort(rng.choice(len(i), n, replace=False))
+            i, j = i[keep], j[keep]
+        uv = maps.pixels(i, j)
+        bodies = maps.body[i, j].astype(int)
+        depth = maps.depth[i, j].astype(float)
+        points = camera.back_project(uv, depth)
+        xmat = data.xmat[bodies].reshape(-1, 3, 3)
+        local = np.einsum("nji,nj->ni", xmat, points - data.xpos[bodies])
+        kind = np.full(len(i), 2, np.int8)
+        return _Samples(uv, bodies, local, np.full(len(i), 3_000_000), depth, kind)
+
+    def _distance_field(self, key, frame: int) -> np.ndarray:
+        """Signed distance (grey-level units) to the person's outline in ``frame``:
+        positive outside the person, negative inside, clipped; cached under ``key``."""
+        ck = ("field", key)
+        if ck not in self._stack_cache:
+            mask = self.masks(frame).astype(np.uint8)
+            outside = cv2.distanceTransform(1 - mask, cv2.DIST_L2, 3)
+            inside = cv2.distanceTransform(mask, cv2.DIST_L2, 3)
+            field = np.clip(outside - inside, -30, 30) * self.options.silhouette_gain
+            self._stack_cache[ck] = field.astype(np.float32)
+        return self._stack_cache[ck]
+
     def set_reference(self, image: np.ndarray, q: np.ndarray, camera: Camera) -> None:
         """Remember the start frame's appearance of the body surface (the anchor).
 
@@ -503,7 +545,7 @@ class Tracker:
         return self._stack_cache[ck]
 
     def _retire_frames(self, keep: set) -> None:
-        keep = keep | {"ref"}
+        keep = keep | {"ref"} | {("sil", k) for k in keep} | {("field", k) for k in keep}
         for ck in [k for k in self._stack_cache if k[0] not in keep]:
             del self._stack_cache[ck]
 
@@ -522,7 +564,11 @@ class Tracker:
         """Residuals at ``vel`` on scale ``level``: an _Eval with the robust objective."""
         lv = p.levels[level]
         d, points = self._warp(p.q_t, p.basis, vel, lv.samples)
-        val, valid = bilinear(lv.stack1, p.cam1.project(points))
+        uv1 = p.cam1.project(points)
+        val, valid = bilinear(lv.stack1, uv1)
+        if lv.stack_sil is not None and lv.outline.any():
+            o_ = lv.outline
+            val[o_], valid[o_] = bilinear(lv.stack_sil, uv1[o_])
         rho = val[:, 0] - lv.template
         if lv.anchor.any():
             a = lv.anchor
@@ -537,7 +583,7 @@ class Tracker:
         wv = lv.eq_w * valid
         wsum = max(float(wv.sum()), 1e-12)
         mean_loss = float(np.sum(wv * loss) / wsum)
-        fw = wv * ~lv.anchor
+        fw = wv * ~lv.anchor * ~lv.outline
         frame_loss = float(np.sum(fw * loss) / max(float(fw.sum()), 1e-12))
         prior = p.prior(vel)[0]
         return _Eval(vel, mean_loss + prior, frame_loss, mean_loss, rho, val[:, 1:], valid,
@@ -704,6 +750,9 @@ class Tracker:
         # 3. image
         sigmas = self._sigmas(cam0, float(np.median(samples.depth)))
         k0, k1 = keys
+        if k0 is None or k1 is None:  # no keys: nothing to reuse, nor to confuse with
+            k0, k1 = object(), object()
+        f1 = frame + 1 if next_frame is None else next_frame
         self._retire_frames({k0, k1})
         stacks0 = [self._stack(k0, images[0], s) for s in sigmas]
         stacks1 = [self._stack(k1, images[1], s) for s in sigmas]
@@ -717,19 +766,37 @@ class Tracker:
             templates = [np.concatenate([t, r]) for t, r in zip(templates, ref, strict=True)]
             samples = _Samples.join(samples, anchors)
             n = len(samples)
+        stacks_sil = [None] * len(sigmas)
+        on_person = np.ones(n)
+        if self.masks is not None and o.silhouette > 0:
+            mask0 = self.masks(frame)
+            rows = samples.kind == 0
+            inside = mask0[samples.uv[rows, 1].astype(int), samples.uv[rows, 0].astype(int)]
+            on_person[rows] = np.where(inside, 1.0, o.off_person)
+            outline = self._outline(maps, d, cam0, frame)
+            if len(outline):
+                field = self._distance_field(k1, f1)
+                stacks_sil = [self._stack(("sil", k1), field, s) for s in sigmas]
+                templates = [np.concatenate([t, np.zeros(len(outline))]) for t in templates]
+                samples = _Samples.join(samples, outline)
+                on_person = np.concatenate([on_person, np.ones(len(outline))])
+                n = len(samples)
         t2 = time.perf_counter()
         stages["image"] = t2 - t1
         # 4. solve
         eq_w = equalising_weights(samples.groups) if o.equalize else np.ones(n)
-        eq_w = eq_w * np.where(samples.kind == 1, o.anchor, 1.0)
+        eq_w = eq_w * np.select(
+            [samples.kind == 1, samples.kind == 2], [o.anchor, o.silhouette], 1.0
+        )
+        eq_w = eq_w * on_person
         # Shuffle once so that every stride of the rows is a fair sample of all parts.
         order = np.random.default_rng([o.seed, frame, 2]).permutation(n)
         samples = samples.subset(order)
         levels = [
             _Level.make(
-                samples, t[order], s1, eq_w[order], o.coarse_stride ** (len(sigmas) - 1 - i)
-            )
-            for i, (t, s1) in enumerate(zip(templates, stacks1, strict=True))
+                samples, t[order], s1, eq_w[order], o.coarse_stride ** (len(sigmas) - 1 - i), sil
+            )  # fmt: skip
+            for i, (t, s1, sil) in enumerate(zip(templates, stacks1, stacks_sil, strict=True))
         ]
         L, b, c, q_dof, symmetry = self._pose_priors(q_t, hidden)
         if prediction is None and o.predict:
