@@ -11,6 +11,7 @@ kept to their large connected parts.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import cv2
 import numpy as np
@@ -68,16 +69,22 @@ class Background:
             A pixel whose brightness is this fraction of the background's, with the same
             chromaticity (within ``chroma``), is background in shadow; ``None`` for no test.
         """
-        rgb = _rgb(frame)
-        diff = np.abs(rgb - self.image).max(axis=2)
-        fg = diff > max(k * self.noise, 6.0)
-        if shadow is not None:
-            total = rgb.sum(axis=2)
-            bg_total = self.image.sum(axis=2) + 1e-3
+        rgb = np.ascontiguousarray(_rgb(frame))
+        d = cv2.absdiff(rgb, self.image)
+        fg = np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2]) > max(k * self.noise, 6.0)
+        if shadow is not None and fg.any():
+            # The shadow test, on the foreground's pixels only (a small part of the frame).
+            idx = np.flatnonzero(fg)
+            px = rgb.reshape(-1, 3)[idx]
+            bg = self.image.reshape(-1, 3)[idx]
+            total, bg_total = px.sum(axis=1) + 1e-3, bg.sum(axis=1) + 1e-3
             ratio = total / bg_total
-            shift = np.abs(rgb / (total[..., None] + 1e-3) - self.image / bg_total[..., None])
-            dim = (ratio > shadow[0]) & (ratio < shadow[1]) & (shift.max(axis=2) < chroma)
-            fg &= ~(dim & self._same_texture(total / 3, bg_total / 3))
+            shift = np.abs(px / total[:, None] - bg / bg_total[:, None]).max(axis=1)
+            dim = (ratio > shadow[0]) & (ratio < shadow[1]) & (shift < chroma)
+            if dim.any():
+                grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+                same = self._same_texture(grey).reshape(-1)[idx]
+                fg.reshape(-1)[idx[dim & same]] = False
         fg = fg.astype(np.uint8)
         # The opening removes specks but must keep limbs a few pixels wide: its size grows
         # with the image (3 pixels at 320x240, 5 at 720p).
@@ -90,20 +97,25 @@ class Background:
         keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= min_area * fg.size
         return keep[labels]
 
-    def _same_texture(self, grey: np.ndarray, bg: np.ndarray) -> np.ndarray:
+    @functools.cached_property
+    def _grey_windows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The background in grey, its local means and variances (see _same_texture)."""
+        b = cv2.cvtColor(np.ascontiguousarray(self.image), cv2.COLOR_RGB2GRAY)
+        mb = self._box(b)
+        return b, mb, np.maximum(self._box(b * b) - mb * mb, 0)
+
+    def _box(self, x: np.ndarray) -> np.ndarray:
+        size = max(5, int(round(min(x.shape) / 60)) | 1)
+        return cv2.boxFilter(x, cv2.CV_32F, (size, size))
+
+    def _same_texture(self, grey: np.ndarray) -> np.ndarray:
         """Where a frame's local pattern is the background's (a shadow keeps the texture it
         falls on; a person in front hides it): normalised correlation of windows a little
         wider than the opening, or both windows flat."""
-        size = max(5, int(round(min(grey.shape) / 60)) | 1)
-
-        def box(x):
-            return cv2.boxFilter(x, cv2.CV_32F, (size, size))
-
-        g, b = grey.astype(np.float32), bg.astype(np.float32)
-        mg, mb = box(g), box(b)
-        vg = np.maximum(box(g * g) - mg * mg, 0)
-        vb = np.maximum(box(b * b) - mb * mb, 0)
-        ncc = (box(g * b) - mg * mb) / np.sqrt(vg * vb + 1e-6)
+        b, mb, vb = self._grey_windows
+        mg = self._box(grey)
+        vg = np.maximum(self._box(grey * grey) - mg * mg, 0)
+        ncc = (self._box(grey * b) - mg * mb) / np.sqrt(vg * vb + 1e-6)
         flat = (2 * self.noise) ** 2
         # A flat window stays flat in shadow, with its variance scaled by the dimming.
         return (ncc > 0.5) | ((vb < flat) & (vg < flat))

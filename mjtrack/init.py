@@ -37,11 +37,13 @@ def find_frames(folder: Path) -> str:
     videos = sorted(p.name for p in folder.iterdir() if p.suffix.lower() in VIDEO_SUFFIXES)
     if len(videos) == 1:
         return videos[0]
+    if len(videos) > 1:
+        raise MjtrackError(f"{folder}: several videos ({', '.join(videos)}); keep the one "
+                           "to track in the folder")  # fmt: skip
     images = [p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES]
     if images:
         return "."
-    raise MjtrackError(f"{folder}: no video and no frames/ folder to set up"
-                       + (f" (several videos: {', '.join(videos)})" if videos else ""))  # fmt: skip
+    raise MjtrackError(f"{folder}: no video and no frames/ folder to set up")
 
 
 def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50.0,
@@ -93,12 +95,14 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
     names = {"root_x": x, "root_y": 0.0, "root_z": size.hip_height, "root_yaw": math.degrees(yaw)}
     q = model.qpos_from_named(names, degrees=True)
     q, score = _fit(model, q, camera, mask)
+    dims, model, q = _fit_size(height, model, q, camera, mask)
+    q, score = _fit(model, q, camera, mask)
     settings = {
         "sequence": {"frames": frames_entry, "fps": float(fps or getattr(source, "fps", None) or 30.0)},
         "camera": {"width": W, "height": H, "fovy": float(fovy),
                    "position": [0.0, round(-distance, 4), round(cam_height, 4)],
                    "look_at": [0.0, 0.0, round(cam_height, 4)], "up": [0.0, 0.0, 1.0]},
-        "body": {"model": "bundled", "height": float(height)},
+        "body": {"model": "bundled", "height": float(height), "size": dims},
         "track": {"params": "side", "start": int(frame), "direction": "both"},
         "pose": {k: round(v, 3) for k, v in model.named(q, degrees=True).items()},
     }  # fmt: skip
@@ -129,6 +133,73 @@ def _walking_direction(masks: dict) -> float:
     return 0.0 if slope >= 0 else math.pi
 
 
+#: Body proportions fitted by init: name -> the BodySize fields scaled together.
+SIZE_FACTORS = {
+    "trunk girth": ("chest_depth", "chest_width", "pelvis_depth", "pelvis_width"),
+    "limb girth": ("upper_arm_radius", "forearm_radius", "thigh_radius", "shin_radius"),
+    "leg length": ("thigh_length", "shin_length"),
+}
+
+
+def _fit_size(height: float, model: BodyModel, q: np.ndarray, camera: Camera, mask):
+    """Search the body's proportions (SIZE_FACTORS, each within 0.7 to 1.5 of the average)
+    on the same score as the pose, for the given standing height.
+
+    Returns the [body.size] overrides (m), the model and the pose on it.
+    """
+    score = _scorer(camera, mask)
+    base = BodySize.from_height(height)
+    factors = dict.fromkeys(SIZE_FACTORS, 1.0)
+
+    def build(f):
+        dims = {n: round(getattr(base, n) * f[k], 4) for k, ns in SIZE_FACTORS.items() for n in ns}
+        # Longer legs at the same height: the pelvis keeps its size, the chest gets shorter.
+        hip = dims["thigh_length"] + dims["shin_length"] + base.ankle_height
+        dims["waist_height"] = round(hip + base.waist_height - base.hip_height, 4)
+        size = BodySize.from_height(height, **dims)
+        m = BodyModel.from_size(size)
+        qq = q.copy()  # keep the feet on the floor: the pelvis moves with the legs' length
+        qq[m.model.jnt_qposadr[m.joint_id("root_z")]] += size.hip_height - model_hip
+        return dims, m, qq
+
+    model_hip = base.hip_height
+    best_fit = build(factors)
+    best = score(best_fit[1], best_fit[2])[0]
+    for step in (0.16, 0.08, 0.04):
+        for name in SIZE_FACTORS:
+            for sign in (1, -1):
+                trial = dict(factors)
+                trial[name] = float(np.clip(trial[name] * (1 + sign * step), 0.7, 1.5))
+                fit = build(trial)
+                s = score(fit[1], fit[2])[0]
+                if s > best + 1e-4:
+                    factors, best, best_fit = trial, s, fit
+    return best_fit
+
+
+def _scorer(camera: Camera, mask: np.ndarray):
+    """The fit's score of a model and pose: (IoU less a chamfer term, IoU); see _fit."""
+    import cv2
+
+    to_mask = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 3)
+    mask_rows = np.nonzero(mask)
+    maps = {}
+
+    def overlap(model, qq):
+        if id(model) not in maps:
+            maps.clear()
+            maps[id(model)] = RaycastMaps(model)
+        sil = maps[id(model)](model.kinematics(qq), camera).body >= 0
+        if not sil.any():
+            return -1e9, 0.0
+        to_model = cv2.distanceTransform((~sil).astype(np.uint8), cv2.DIST_L2, 3)
+        chamfer = to_model[mask_rows].mean() + to_mask[sil].mean()
+        u = iou(sil, mask)
+        return u - 0.02 * chamfer, u
+
+    return overlap
+
+
 def _fit(model: BodyModel, q: np.ndarray, camera: Camera, mask: np.ndarray):
     """Coordinate search of the pose (root position and the main joints) on silhouette overlap.
 
@@ -136,20 +207,10 @@ def _fit(model: BodyModel, q: np.ndarray, camera: Camera, mask: np.ndarray):
     pixels to the model's and back), which still tells a limb where to go when it does not
     overlap its image at all.
     """
-    import cv2
-
-    maps = RaycastMaps(model)
-    to_mask = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 3)
-    mask_rows = np.nonzero(mask)
+    scorer = _scorer(camera, mask)
 
     def overlap(qq):
-        sil = maps(model.kinematics(qq), camera).body >= 0
-        if not sil.any():
-            return -1e9, 0.0
-        to_model = cv2.distanceTransform((~sil).astype(np.uint8), cv2.DIST_L2, 3)
-        chamfer = to_model[mask_rows].mean() + to_mask[sil].mean()
-        u = iou(sil, mask)
-        return u - 0.02 * chamfer, u
+        return scorer(model, qq)
 
     def score(qq):
         return overlap(qq)[0]

@@ -171,8 +171,9 @@ class FrameLog:
     stages : dict of str to float
         Milliseconds per stage.
     support : float
-        How well the image supports the model, 0 to 1: the correlation of the start frame's
-        surface pattern with the image where the model shows it now.
+        How well the image supports the model, 0 to 1: where the person's pixels are known (a
+        fixed camera), the IoU of the model's silhouette with them; else the correlation of
+        the start frame's surface pattern with the image where the model shows it now.
     """
 
     frame: int

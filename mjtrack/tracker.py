@@ -54,7 +54,16 @@ class _Samples:
     local: np.ndarray  # (N, 3) positions in their body frames
     groups: np.ndarray  # (N,) equalisation groups
     depth: np.ndarray  # (N,) camera depth in frame t, m
-    kind: np.ndarray  # (N,) 0: frame t's brightness, 1: the start frame's (anchor), 2: outline
+    kind: np.ndarray  # (N,) 0: frame t's brightness, 1: the start frame's (anchor), 2: outline,
+    # 3: contour (a point of the person's outline that the model's nearest outline point must
+    # reach)
+    target: np.ndarray  # (N, 4) kind 3: the person's outline pixel (u, v) in frame t+1 and
+    # the unit direction (nu, nv) the misfit is measured along; zeros for the others
+
+    @staticmethod
+    def empty() -> _Samples:
+        return _Samples(np.zeros((0, 2)), np.zeros(0, int), np.zeros((0, 3)), np.zeros(0, int),
+                        np.zeros(0), np.zeros(0, np.int8), np.zeros((0, 4)))  # fmt: skip
 
     def __len__(self) -> int:
         return len(self.bodies)
@@ -86,17 +95,18 @@ class _Level:
     groups: tuple  # jacobian.group_rows of the bodies
     anchor_parts: np.ndarray  # part index of each anchor row, for their gain and offset
     outline: np.ndarray  # (N,) bool: outline rows, which sample the silhouette's distance field
+    contour: np.ndarray  # (N,) bool: contour rows (see Tracker._contour)
     stack_sil: np.ndarray | None  # frame t+1's signed distance to the person, smoothed
 
     @classmethod
     def make(cls, samples, template, stack1, eq_w, stride, stack_sil=None):
         idx = np.arange(0, len(samples), stride)
         sub = samples.subset(idx)
-        kinds = tuple((k, sub.kind == k) for k in (0, 1, 2) if np.any(sub.kind == k))
+        kinds = tuple((k, sub.kind == k) for k in (0, 1, 2, 3) if np.any(sub.kind == k))
         anchor = sub.kind == 1
         parts = np.unique(sub.groups[anchor], return_inverse=True)[1]
         return cls(sub, template[idx], stack1, eq_w[idx], anchor, kinds, group_rows(sub.bodies),
-                   parts, sub.kind == 2, stack_sil)  # fmt: skip
+                   parts, sub.kind == 2, sub.kind == 3, stack_sil)  # fmt: skip
 
 
 @dataclasses.dataclass
@@ -190,6 +200,8 @@ class Tracker:
             raise ValueError(f"maps must be 'raycast' or 'render', not {o.maps!r}")
         self._data_t = mujoco.MjData(model.model)
         self._data_w = mujoco.MjData(model.model)
+        self._data_n = mujoco.MjData(model.model)
+        self._last_maps = None
         self.sigma = np.where(params.angular, o.sigma_rot, o.sigma_trans)
         self._radius = self._limb_radius()
         m = model.model
@@ -311,6 +323,19 @@ class Tracker:
         seen = float(np.mean(cur.valid[lv.anchor]))
         return float(np.sum(np.clip(ncc, 0, 1) * n) / n.sum()) * seen
 
+    def _overlap(self, q: np.ndarray, camera: Camera, frame: int) -> float:
+        """IoU of the model's silhouette at ``q`` with the person's pixels in ``frame``: the
+        support where the person's pixels are known (see FrameLog.support)."""
+        maps = self._maps_at(self.model.kinematics(q, self._data_n), camera)
+        mask = self.masks(frame)
+        fg = maps.body >= 0
+        h, w = fg.shape
+        v = np.clip(maps.v0 + np.arange(h) * maps.stride, 0, mask.shape[0] - 1)
+        u = np.clip(maps.u0 + np.arange(w) * maps.stride, 0, mask.shape[1] - 1)
+        inter = float(np.sum(fg & mask[np.ix_(v, u)])) * maps.stride**2
+        union = float(fg.sum()) * maps.stride**2 + float(mask.sum()) - inter
+        return inter / union if union > 0 else 0.0
+
     def _status(self, residual, level, support, clipped, q_next) -> str:
         """ok, degraded or lost, from the residual against its running level, the support and
         joint-range hits; once lost, a run stays lost. (The condition number of the image rows
@@ -412,6 +437,17 @@ class Tracker:
 
     # ------------------------------------------------------------------ stage 2: maps
     def _maps_at(self, data: mujoco.MjData, camera: Camera):
+        """Region and depth maps of the model posed in ``data``; the last ones are kept (the
+        support of a frame needs the maps that the next step starts from)."""
+        key = (data.qpos.tobytes(), camera.position.tobytes(), camera.rotation.tobytes(),
+               camera.width, camera.focal)  # fmt: skip
+        if self._last_maps is not None and self._last_maps[0] == key:
+            return self._last_maps[1]
+        maps = self._render_maps(data, camera)
+        self._last_maps = (key, maps)
+        return maps
+
+    def _render_maps(self, data: mujoco.MjData, camera: Camera):
         if self._maps is None:
             from .maps import RenderMaps
 
@@ -448,14 +484,14 @@ class Tracker:
         points = camera.back_project(uv, depth)
         xmat = data.xmat[bodies].reshape(-1, 3, 3)
         local = np.einsum("nji,nj->ni", xmat, points - data.xpos[bodies])
-        return _Samples(uv, bodies, local, bodies, depth, np.zeros(len(i), np.int8))
+        return _Samples(uv, bodies, local, bodies, depth, np.zeros(len(i), np.int8),
+                        np.zeros((len(i), 4)))  # fmt: skip
 
     def _outline(self, maps, data: mujoco.MjData, camera: Camera, frame: int) -> _Samples:
         """Points on the model's outline in frame t (silhouette rows, kind 2)."""
         fg = maps.body >= 0
         if min(fg.shape) < 3:
-            return _Samples(*(np.zeros((0, 2)), np.zeros(0, int), np.zeros((0, 3)), np.zeros(0, int),
-                              np.zeros(0), np.zeros(0, np.int8)))  # fmt: skip
+            return _Samples.empty()
         edge = fg.copy()
         edge[1:-1, 1:-1] &= ~(fg[:-2, 1:-1] & fg[2:, 1:-1] & fg[1:-1, :-2] & fg[1:-1, 2:])
         i, j = np.nonzero(edge)
@@ -471,7 +507,44 @@ class Tracker:
         xmat = data.xmat[bodies].reshape(-1, 3, 3)
         local = np.einsum("nji,nj->ni", xmat, points - data.xpos[bodies])
         kind = np.full(len(i), 2, np.int8)
-        return _Samples(uv, bodies, local, np.full(len(i), 3_000_000), depth, kind)
+        return _Samples(uv, bodies, local, 3_000_000 + bodies, depth, kind, np.zeros((len(i), 4)))
+
+    def _contour(self, outline: _Samples, uv1: np.ndarray, mask: np.ndarray, frame: int):
+        """Kind-3 rows: points of the person's outline in frame t+1, each tied to the model's
+        nearest outline point (``uv1``: the outline points projected there at the predicted
+        pose). With the outline rows, which draw the model's outline onto the person's, they
+        make a two-sided chamfer: a limb that has left the model's silhouette pulls it over."""
+        h, w = mask.shape
+        m8 = mask.astype(np.uint8)
+        edge = m8 - cv2.erode(m8, np.ones((3, 3), np.uint8))
+        pi, pj = np.nonzero(edge)
+        n = self.options.silhouette_samples
+        if len(pi) > n:
+            rng = np.random.default_rng([self.options.seed, frame, 4])
+            keep = np.sort(rng.choice(len(pi), n, replace=False))
+            pi, pj = pi[keep], pj[keep]
+        ok = np.all(np.isfinite(uv1), axis=1)
+        ou = np.clip(np.round(uv1[:, 0]), 0, w - 1).astype(int)
+        ov = np.clip(np.round(uv1[:, 1]), 0, h - 1).astype(int)
+        if not ok.any() or not len(pi):
+            return _Samples.empty()
+        seeds = np.ones((h, w), np.uint8)
+        seeds[ov[ok], ou[ok]] = 0
+        dist, labels = cv2.distanceTransformWithLabels(seeds, cv2.DIST_L2, 5,
+                                                       labelType=cv2.DIST_LABEL_PIXEL)  # fmt: skip
+        owner = np.full(labels.max() + 1, -1)
+        owner[labels[ov[ok], ou[ok]]] = np.flatnonzero(ok)
+        idx = owner[labels[pi, pj]]
+        reach = 0.25 * max(h, w)  # farther than this, the outline point is not the person's
+        keep = (idx >= 0) & (dist[pi, pj] >= 1.0) & (dist[pi, pj] < reach)
+        idx, pi, pj = idx[keep], pi[keep], pj[keep]
+        target = np.stack([pj, pi], axis=1).astype(float)
+        direction = uv1[idx] - target
+        direction /= np.linalg.norm(direction, axis=1, keepdims=True) + 1e-12
+        sub = outline.subset(idx)
+        return dataclasses.replace(sub, kind=np.full(len(idx), 3, np.int8),
+                                   groups=sub.groups + 1_000_000,
+                                   target=np.concatenate([target, direction], axis=1))  # fmt: skip
 
     def _distance_field(self, key, frame: int) -> np.ndarray:
         """Signed distance (grey-level units) to the person's outline in ``frame``:
@@ -569,6 +642,12 @@ class Tracker:
         if lv.stack_sil is not None and lv.outline.any():
             o_ = lv.outline
             val[o_], valid[o_] = bilinear(lv.stack_sil, uv1[o_])
+        if lv.contour.any():  # the misfit along the tie's direction, in the outline's units
+            c_, tg = lv.contour, lv.samples.target[lv.contour]
+            gain = self.options.silhouette_gain
+            val[c_, 0] = gain * np.sum((uv1[c_] - tg[:, :2]) * tg[:, 2:], axis=1)
+            val[c_, 1:] = gain * tg[:, 2:]
+            valid[c_] = np.all(np.isfinite(uv1[c_]), axis=1)
         rho = val[:, 0] - lv.template
         if lv.anchor.any():
             a = lv.anchor
@@ -583,7 +662,7 @@ class Tracker:
         wv = lv.eq_w * valid
         wsum = max(float(wv.sum()), 1e-12)
         mean_loss = float(np.sum(wv * loss) / wsum)
-        fw = wv * ~lv.anchor * ~lv.outline
+        fw = wv * ~lv.anchor * ~lv.outline * ~lv.contour
         frame_loss = float(np.sum(fw * loss) / max(float(fw.sum()), 1e-12))
         prior = p.prior(vel)[0]
         return _Eval(vel, mean_loss + prior, frame_loss, mean_loss, rho, val[:, 1:], valid,
@@ -777,16 +856,19 @@ class Tracker:
             if len(outline):
                 field = self._distance_field(k1, f1)
                 stacks_sil = [self._stack(("sil", k1), field, s) for s in sigmas]
-                templates = [np.concatenate([t, np.zeros(len(outline))]) for t in templates]
-                samples = _Samples.join(samples, outline)
-                on_person = np.concatenate([on_person, np.ones(len(outline))])
+                _, predicted = self._warp(q_t, basis, r, outline)
+                contour = self._contour(outline, cam1.project(predicted), self.masks(f1), frame)
+                extra = _Samples.join(outline, contour)
+                templates = [np.concatenate([t, np.zeros(len(extra))]) for t in templates]
+                samples = _Samples.join(samples, extra)
+                on_person = np.concatenate([on_person, np.ones(len(extra))])
                 n = len(samples)
         t2 = time.perf_counter()
         stages["image"] = t2 - t1
         # 4. solve
         eq_w = equalising_weights(samples.groups) if o.equalize else np.ones(n)
         eq_w = eq_w * np.select(
-            [samples.kind == 1, samples.kind == 2], [o.anchor, o.silhouette], 1.0
+            [samples.kind == 1, samples.kind >= 2], [o.anchor, o.silhouette], 1.0
         )
         eq_w = eq_w * on_person
         # Shuffle once so that every stride of the rows is a fair sample of all parts.
@@ -848,7 +930,10 @@ class Tracker:
             mujoco.mj_differentiatePos(self.model.model, dq, 1.0, q_t, q_next)
             vel = np.linalg.lstsq(basis, dq, rcond=None)[0]
         self._history.append(q_next.copy())
-        support = self._support(prob, cur)
+        if self.masks is not None and o.silhouette > 0:
+            support = self._overlap(q_next, cam1, f1)
+        else:
+            support = self._support(prob, cur)
         status = self._status(residual, level, support, clipped, q_next)
         t4 = time.perf_counter()
         stages["integrate"] = t4 - t3
