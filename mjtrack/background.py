@@ -137,10 +137,57 @@ def iou(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.logical_and(a, b).sum() / union) if union else 1.0
 
 
-def silhouette_iou(seq, result: dict, *, progress=None) -> np.ndarray:
-    """Per-frame IoU (T,) of the result's projected model with the sequence's foreground.
+#: How much of the person a frame shows (:class:`SilhouetteScores` ``view``).
+OUT_OF_VIEW, PARTLY_IN_VIEW, IN_VIEW = 0, 1, 2
 
-    For a fixed camera (no camera track): the foreground comes from the median background.
+
+@dataclasses.dataclass(frozen=True)
+class SilhouetteScores:
+    """Per-frame silhouette IoU of a result.
+
+    Attributes
+    ----------
+    frames : (T,) ndarray of int
+    iou : (T,) ndarray
+        IoU of the model's silhouette with the person's pixels (1 where both are empty).
+    view : (T,) ndarray of int
+        IN_VIEW where the person shows whole, PARTLY_IN_VIEW where their pixels touch the
+        image's edge, OUT_OF_VIEW where there are none.
+    """
+
+    frames: np.ndarray
+    iou: np.ndarray
+    view: np.ndarray
+
+    def summary(self) -> str:
+        """What ``mjtrack iou`` prints."""
+        lines = []
+        whole = self.view == IN_VIEW
+        if whole.any():
+            f, u = self.frames[whole], self.iou[whole]
+            low = f[u < 0.6]
+            lines += [
+                f"person in view       {len(f)} frames ({f[0]} to {f[-1]})",
+                f"silhouette IoU       mean {u.mean():.3f}, min {u.min():.3f} "
+                f"(frame {int(f[np.argmin(u)])})",
+                f"frames under 0.6     {len(low)}"
+                + (f": {', '.join(map(str, low[:20]))}" if len(low) else ""),
+            ]
+        else:
+            lines.append("person in view       no frame shows the whole person")
+        part = self.view == PARTLY_IN_VIEW
+        if part.any():
+            lines.append(f"partly in view       {int(part.sum())} frames, IoU mean "
+                         f"{self.iou[part].mean():.3f}, min {self.iou[part].min():.3f}")  # fmt: skip
+        lines.append(f"out of view          {int(np.sum(self.view == OUT_OF_VIEW))} frames")
+        return "\n".join(lines)
+
+
+def silhouette_iou(seq, result: dict, *, progress=None) -> SilhouetteScores:
+    """Per-frame IoU of the result's projected model with the sequence's foreground.
+
+    For a fixed camera (no camera track, or a still one): the foreground comes from the
+    median background.
     """
     from .camera import Camera
     from .maps import RaycastMaps
@@ -154,13 +201,18 @@ def silhouette_iou(seq, result: dict, *, progress=None) -> np.ndarray:
     model = model_of(result)
     maps = RaycastMaps(model)
     w, h = (int(v) for v in result["camera_size"])
-    out = np.empty(len(result["frames"]))
-    for i, f in enumerate(result["frames"]):
+    frames = np.asarray(result["frames"], dtype=np.int64)
+    out = np.empty(len(frames))
+    view = np.empty(len(frames), np.int64)
+    for i, f in enumerate(frames):
         cam = Camera(
             w, h, float(result["camera_focal"]), result["camera_pos"][i], result["camera_rot"][i]
         )
         silhouette = maps(model.kinematics(result["qpos"][i]), cam).body >= 0
-        out[i] = iou(silhouette, masks(int(f)))
+        mask = masks(int(f))
+        out[i] = iou(silhouette, mask)
+        edge = mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any()
+        view[i] = OUT_OF_VIEW if not mask.any() else PARTLY_IN_VIEW if edge else IN_VIEW
         if progress is not None:
             progress(i + 1)
-    return out
+    return SilhouetteScores(frames, out, view)

@@ -439,13 +439,7 @@ def _iou(args) -> int:
     bar = Progress("iou", len(res["frames"]), _stream(args))
     scores = silhouette_iou(Sequence(args.seq), res, progress=bar.update)
     bar.close()
-    low = res["frames"][scores < 0.6]
-    print(f"silhouette IoU       mean {scores.mean():.3f}, min {scores.min():.3f} "
-          f"(frame {int(res['frames'][np.argmin(scores)])})")  # fmt: skip
-    print(
-        f"frames under 0.6     {len(low)}"
-        + (f": {', '.join(map(str, low[:20]))}" if len(low) else "")
-    )
+    print(scores.summary())
     return 0
 
 

@@ -89,6 +89,10 @@ class TrackOptions:
         With the person's pixels known (a fixed camera's foreground): the weight of the rows
         that draw the model's outline onto the person's, their gain (grey levels per pixel of
         misfit), how many, and the weight left to brightness rows that fall off the person.
+    contour : float
+        Weight of the contour rows (the person's outline drawn to the model's nearest outline
+        point, see :meth:`Tracker._contour`) relative to the silhouette rows: they pull a limb
+        over to where the person's is, but tie ambiguously where limbs cross.
     anchor_samples : int
         Anchor rows per frame (at most).
     anchor_depth_tol : float
@@ -137,6 +141,7 @@ class TrackOptions:
     silhouette_gain: float = 4.0
     silhouette_samples: int = 600
     off_person: float = 0.1
+    contour: float = 0.3
     anchor_samples: int = 1000
     anchor_depth_tol: float = 0.02
     seed_step: float = 0.06

@@ -137,9 +137,10 @@ def run_sequence(
     return RunResult(tr, pset, arrays)
 
 
-#: The least IoU of the start pose's silhouette with the start frame's foreground for the
-#: foreground to be used (below it, the background model holds the person, or the pose is off).
-MASK_MIN_IOU = 0.5
+#: The least share of the start pose's silhouette that the start frame's foreground must cover
+#: for the foreground to be used (below it, the background model holds the person, or the
+#: pose is far off).
+MASK_MIN_COVER = 0.5
 
 
 def _checked_masks(seq: Sequence, masks, q0, camera, start: int, warn):
@@ -148,13 +149,17 @@ def _checked_masks(seq: Sequence, masks, q0, camera, start: int, warn):
     from .maps import RaycastMaps
 
     model = RaycastMaps(seq.model)(seq.model.kinematics(q0), camera).body >= 0
-    score = iou(model, masks(start))
-    if score >= MASK_MIN_IOU:
+    mask = masks(start)
+    score = iou(model, mask)
+    # The share of the model that the foreground covers: low where the background holds the
+    # (still) person, and only their moving parts show; a misaligned pose still covers some.
+    covered = float(np.sum(model & mask) / max(int(model.sum()), 1))
+    if covered >= MASK_MIN_COVER:
         return masks
     if warn is not None:
-        warn(f"{seq.folder}: the foreground of frame {start} matches the start pose with IoU "
-             f"{score:.2f} < {MASK_MIN_IOU} (a person who hardly moves is part of the median "
-             "background, or the pose is off): tracking without silhouette rows")  # fmt: skip
+        warn(f"{seq.folder}: the foreground of frame {start} covers {covered:.0%} of the start "
+             f"pose's silhouette (IoU {score:.2f}); a person who hardly moves is part of the "
+             "median background, or the pose is off: tracking without silhouette rows")  # fmt: skip
     return None
 
 

@@ -138,6 +138,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "silhouette_gain": _number(0, 1e3, lo_open=True),
         "silhouette_samples": _integer(0, 100_000),
         "off_person": _number(0, 1),
+        "contour": _number(0, 1e3),
         "anchor_samples": _integer(0, 1_000_000),
         "anchor_depth_tol": _number(0, 1, lo_open=True),
         "seed_step": _number(0, 1, lo_open=True),

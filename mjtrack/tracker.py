@@ -496,9 +496,9 @@ class Tracker:
         edge[1:-1, 1:-1] &= ~(fg[:-2, 1:-1] & fg[2:, 1:-1] & fg[1:-1, :-2] & fg[1:-1, 2:])
         i, j = np.nonzero(edge)
         n = self.options.silhouette_samples
-        if len(i) > n:
+        if len(i) > 2 * n:  # all outline points are kept for the contour rows' nearest points
             rng = np.random.default_rng([self.options.seed, frame, 3])
-            keep = np.sort(rng.choice(len(i), n, replace=False))
+            keep = np.sort(rng.choice(len(i), 2 * n, replace=False))
             i, j = i[keep], j[keep]
         uv = maps.pixels(i, j)
         bodies = maps.body[i, j].astype(int)
@@ -535,7 +535,7 @@ class Tracker:
         owner = np.full(labels.max() + 1, -1)
         owner[labels[ov[ok], ou[ok]]] = np.flatnonzero(ok)
         idx = owner[labels[pi, pj]]
-        reach = 0.25 * max(h, w)  # farther than this, the outline point is not the person's
+        reach = 0.1 * max(h, w)  # farther than this, the outline point is not the person's
         keep = (idx >= 0) & (dist[pi, pj] >= 1.0) & (dist[pi, pj] < reach)
         idx, pi, pj = idx[keep], pi[keep], pj[keep]
         target = np.stack([pj, pi], axis=1).astype(float)
@@ -554,7 +554,9 @@ class Tracker:
             mask = self.masks(frame).astype(np.uint8)
             outside = cv2.distanceTransform(1 - mask, cv2.DIST_L2, 3)
             inside = cv2.distanceTransform(mask, cv2.DIST_L2, 3)
-            field = np.clip(outside - inside, -30, 30) * self.options.silhouette_gain
+            # Inside the person, the nearest edge need not be where the model's outline
+            # belongs (an arm in front of the chest): the field is flat past 3 pixels in.
+            field = np.clip(outside - inside, -3, 30) * self.options.silhouette_gain
             self._stack_cache[ck] = field.astype(np.float32)
         return self._stack_cache[ck]
 
@@ -858,8 +860,18 @@ class Tracker:
                 stacks_sil = [self._stack(("sil", k1), field, s) for s in sigmas]
                 _, predicted = self._warp(q_t, basis, r, outline)
                 contour = self._contour(outline, cam1.project(predicted), self.masks(f1), frame)
-                extra = _Samples.join(outline, contour)
-                templates = [np.concatenate([t, np.zeros(len(extra))]) for t in templates]
+                # Rows on the tracked bodies only: an untracked limb cannot follow its outline.
+                mine = np.flatnonzero(np.isin(outline.bodies, self.params.bodies))
+                if len(mine) > o.silhouette_samples:
+                    mine = mine[np.linspace(0, len(mine) - 1, o.silhouette_samples).astype(int)]
+                contour = contour.subset(np.isin(contour.bodies, self.params.bodies))
+                extra = _Samples.join(outline.subset(mine), contour)
+                # An outline point is a grid point just inside the model's outline: on average
+                # (stride + 1) / 2 pixels in, where the person's field is that much below 0
+                # when the two agree. A contour row's misfit is 0 then.
+                inset = (maps.stride + 1) / 2
+                want = np.where(extra.kind == 2, -inset * o.silhouette_gain, 0.0)
+                templates = [np.concatenate([t, want]) for t in templates]
                 samples = _Samples.join(samples, extra)
                 on_person = np.concatenate([on_person, np.ones(len(extra))])
                 n = len(samples)
@@ -868,7 +880,9 @@ class Tracker:
         # 4. solve
         eq_w = equalising_weights(samples.groups) if o.equalize else np.ones(n)
         eq_w = eq_w * np.select(
-            [samples.kind == 1, samples.kind >= 2], [o.anchor, o.silhouette], 1.0
+            [samples.kind == 1, samples.kind == 2, samples.kind == 3],
+            [o.anchor, o.silhouette, o.silhouette * o.contour],
+            1.0,
         )
         eq_w = eq_w * on_person
         # Shuffle once so that every stride of the rows is a fair sample of all parts.

@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjtrack.background import Background, iou
+from mjtrack.background import IN_VIEW, Background, iou
 from mjtrack.body import BodySize
 from mjtrack.camera import Camera
 from mjtrack.maps import RaycastMaps
@@ -61,12 +61,38 @@ def test_silhouette_iou_of_a_fixed_camera_sequence(tmp_path, capsys):
     truth = load_npz(seq_dir / "truth.npz", "truth")
     exact = {**arrays, "qpos": truth["qpos"]}
     scores = silhouette_iou(seq, exact)
-    assert scores.shape == (40,) and scores.mean() > 0.8 and scores.min() > 0.6
-    # The far limbs stay where they were at the start: the tracked outline covers less.
-    tracked = silhouette_iou(seq, arrays)
-    assert 0.6 < tracked.mean() < scores.mean()
+    assert scores.iou.shape == (40,) and (scores.view == IN_VIEW).all()
+    assert scores.iou.mean() > 0.8 and scores.iou.min() > 0.6
+    # The far limbs are not tracked (they stay as they start): the tracked outline covers less.
+    tracked = silhouette_iou(seq, arrays).iou
+    assert 0.6 < tracked.mean() < scores.iou.mean()
     from mjtrack.run import write_result
 
     write_result(tmp_path / "r.npz", arrays)
     assert main(["iou", str(seq_dir), str(tmp_path / "r.npz"), "-q"]) == 0
     assert "silhouette IoU" in capsys.readouterr().out
+
+
+def test_silhouette_rows_pull_a_misaligned_start_back(tmp_path):
+    """The paper's failure (METHOD.md): a misaligned start is never corrected by brightness
+    alone. With the person's pixels known, the silhouette rows tie the model back."""
+    from mjtrack.evaluate import evaluate
+    from mjtrack.result import load_npz
+    from mjtrack.run import run_sequence
+    from mjtrack.sequence import Sequence
+    from mjtrack.synth import synthesise
+
+    seq_dir = synthesise(tmp_path / "seq", frames=60, camera="fixed", azimuth=0, distance=4,
+                         profile="side")  # fmt: skip
+    truth = load_npz(seq_dir / "truth.npz", "truth")
+    errors, warnings = {}, []
+    for silhouette in (0.0, 1.0):
+        seq = Sequence(seq_dir, track={"silhouette": silhouette})
+        seq.q0 = seq.q0.copy()
+        seq.q0[seq.model.joint_names.index("root_x")] += 0.05  # 5 cm off along the walk
+        seq.q0[seq.model.joint_names.index("right_hip_flex")] += np.radians(8)
+        arrays = run_sequence(seq, warn=warnings.append).arrays
+        late = {k: (v[30:] if k in ("qpos", "frames") else v) for k, v in arrays.items()}
+        errors[silhouette] = evaluate(seq.model, late, truth).mpjpe
+    assert warnings == [], warnings  # the masks were used
+    assert errors[1.0] < 0.7 * errors[0.0], errors
