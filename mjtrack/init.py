@@ -103,7 +103,7 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
                    "position": [0.0, round(-distance, 4), round(cam_height, 4)],
                    "look_at": [0.0, 0.0, round(cam_height, 4)], "up": [0.0, 0.0, 1.0]},
         "body": {"model": "bundled", "height": float(height), "size": dims},
-        "track": {"params": "full", "start": int(frame), "direction": "both"},
+        "track": {"params": "full", "start": int(frame), "direction": "both", "silhouette": 1.0},
         "pose": {k: round(v, 3) for k, v in model.named(q, degrees=True).items()},
     }  # fmt: skip
     comments = {

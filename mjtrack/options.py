@@ -89,6 +89,9 @@ class TrackOptions:
         With the person's pixels known (a fixed camera's foreground): the weight of the rows
         that draw the model's outline onto the person's, their gain (grey levels per pixel of
         misfit), how many, and the weight left to brightness rows that fall off the person.
+        Off (0) unless the settings ask: ``mjtrack init`` writes 1 (real video, where the
+        clothes often show little texture); a person who stays in one place is part of the
+        median background, and then the rows mislead (the chair sequence).
     contour : float
         Weight of the contour rows (the person's outline drawn to the model's nearest outline
         point, see :meth:`Tracker._contour`) relative to the silhouette rows: they pull a limb
@@ -137,7 +140,7 @@ class TrackOptions:
     hold_hidden: bool = False
     symmetry_sigma: float = 0.1
     anchor: float = 0.5
-    silhouette: float = 1.0
+    silhouette: float = 0.0
     silhouette_gain: float = 4.0
     silhouette_samples: int = 600
     off_person: float = 0.1

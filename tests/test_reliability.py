@@ -49,6 +49,20 @@ def test_on_lost_stop_ends_the_result_and_says_so(synth_seq, tmp_path, capsys):
     assert "tracking lost from frame" in stdout and "stopped" in stdout
 
 
+def test_set_overrides_a_track_setting_and_refuses_unknown_keys(synth_seq, tmp_path, capsys):
+    seq = synth_seq("walk", frames=8)
+    out = tmp_path / "r.npz"
+    status, _, err = cli(capsys, "run", seq, "-o", out, "--set", "silhoutte=1", "-q")
+    assert status == 2 and not out.exists()
+    assert err.count("\n") == 1 and "--set silhoutte=1" in err and "'silhouette'" in err
+    status, _, err = cli(capsys, "run", seq, "-o", out, "--set", "samples=-3", "-q")
+    assert status == 2 and "[track] samples" in err
+    status, _, _ = cli(capsys, "run", seq, "-o", out, "--set", "samples=300", "-q")
+    assert status == 0
+    assert "samples = 300" in str(load_npz(out, "result")["settings"])
+    assert int(load_npz(out, "result")["iterations"].max()) > 0
+
+
 # --------------------------------------------------------------------------- nothing is lost
 def _mjtrack(*argv):
     return subprocess.Popen([sys.executable, "-m", "mjtrack.cli", *map(str, argv)],
