@@ -53,9 +53,13 @@ class Evaluation:
         )
         lines = [
             f"frames compared      {self.frames}",
-            f"joint RMSE           {self.joint_rmse:.2f} degrees",
+            f"joint RMSE           {self.joint_rmse:.2f} degrees"
+            if self.per_joint
+            else "joint RMSE           - (no rotation estimated)",
             f"root error           {self.root_error:.1f} mm (max {self.root_error_max:.1f})",
-            f"MPJPE                {self.mpjpe:.1f} mm over {len(self.keypoints)} keypoints",
+            f"MPJPE                {self.mpjpe:.1f} mm over {len(self.keypoints)} keypoints"
+            if self.keypoints
+            else "MPJPE                - (the parameters explain no keypoint's motion)",
             f"frames past {LOST_DEGREES:g} deg  {len(self.past_bound)}"
             + (f": {past}" if past else ""),
         ]

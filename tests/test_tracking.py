@@ -79,3 +79,9 @@ def test_full_profile_tracks_both_sides(synth_seq):
     assert ev.joint_rmse < 5.0, ev.summary()
     assert ev.root_error < 45.0, ev.summary()
     assert ev.mpjpe < 55.0, ev.summary()
+
+
+def test_mpjpe_is_not_given_where_the_parameters_explain_no_keypoint(synth_seq):
+    _, _, ev = track(synth_seq("walk", frames=5), params="root_z")
+    assert ev.keypoints == ()
+    assert "MPJPE                - (" in ev.summary() and "nan" not in ev.summary()
