@@ -95,7 +95,7 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
     names = {"root_x": x, "root_y": 0.0, "root_z": size.hip_height, "root_yaw": math.degrees(yaw)}
     q = model.qpos_from_named(names, degrees=True)
     q, score = _fit(model, q, camera, mask)
-    dims, model, q = _fit_size(height, model, q, camera, mask)
+    dims, model, q = _fit_size(height, q, camera, mask)
     q, score = _fit(model, q, camera, mask)
     settings = {
         "sequence": {"frames": frames_entry, "fps": float(fps or getattr(source, "fps", None) or 30.0)},
@@ -141,11 +141,12 @@ SIZE_FACTORS = {
 }
 
 
-def _fit_size(height: float, model: BodyModel, q: np.ndarray, camera: Camera, mask):
+def _fit_size(height: float, q: np.ndarray, camera: Camera, mask):
     """Search the body's proportions (SIZE_FACTORS, each within 0.7 to 1.5 of the average)
     on the same score as the pose, for the given standing height.
 
-    Returns the [body.size] overrides (m), the model and the pose on it.
+    ``q`` is the pose fitted on the average body. Returns the [body.size] overrides (m), the
+    model and the pose on it.
     """
     score = _scorer(camera, mask)
     base = BodySize.from_height(height)
@@ -159,10 +160,9 @@ def _fit_size(height: float, model: BodyModel, q: np.ndarray, camera: Camera, ma
         size = BodySize.from_height(height, **dims)
         m = BodyModel.from_size(size)
         qq = q.copy()  # keep the feet on the floor: the pelvis moves with the legs' length
-        qq[m.model.jnt_qposadr[m.joint_id("root_z")]] += size.hip_height - model_hip
+        qq[m.model.jnt_qposadr[m.joint_id("root_z")]] += size.hip_height - base.hip_height
         return dims, m, qq
 
-    model_hip = base.hip_height
     best_fit = build(factors)
     best = score(best_fit[1], best_fit[2])[0]
     for step in (0.16, 0.08, 0.04):

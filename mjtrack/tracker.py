@@ -81,6 +81,18 @@ class _Samples:
         )
 
 
+def _surface_samples(maps, data, camera, i, j, bodies, *, kind: int, group: int = 0) -> _Samples:
+    """Samples at grid points (i, j) of ``maps``: the surface points they show on ``bodies``,
+    in those bodies' frames; equalised per body (group ``group`` + body id)."""
+    uv = maps.pixels(i, j)
+    depth = maps.depth[i, j].astype(float)
+    points = camera.back_project(uv, depth)
+    xmat = data.xmat[bodies].reshape(-1, 3, 3)
+    local = np.einsum("nji,nj->ni", xmat, points - data.xpos[bodies])
+    return _Samples(uv, bodies, local, group + bodies, depth, np.full(len(i), kind, np.int8),
+                    np.zeros((len(i), 4)))  # fmt: skip
+
+
 @dataclasses.dataclass
 class _Level:
     """The rows of one smoothing scale: coarse scales use every 2nd or 4th sample (blurred
@@ -459,6 +471,14 @@ class Tracker:
             return self._maps(data, camera, stride)
         return self._maps(data, camera)
 
+    def _some(self, i: np.ndarray, j: np.ndarray, n: int | None, rng_key) -> tuple:
+        """At most ``n`` of the grid points (i, j), drawn at random (seeded by ``rng_key``)."""
+        if n is not None and len(i) > n:
+            rng = np.random.default_rng([self.options.seed, *rng_key])
+            keep = np.sort(rng.choice(len(i), n, replace=False))
+            i, j = i[keep], j[keep]
+        return i, j
+
     def _pick(self, maps, data: mujoco.MjData, camera: Camera, n: int | None, rng_key) -> _Samples:
         """Up to ``n`` interior pixels of the tracked bodies, with their points on the bodies."""
         body = maps.body
@@ -473,19 +493,8 @@ class Tracker:
         interior[:, :-1] &= body[:, :-1] == body[:, 1:]
         interior[[0, -1], :] = False
         interior[:, [0, -1]] = False
-        i, j = np.nonzero(interior)
-        if n is not None and len(i) > n:
-            rng = np.random.default_rng([self.options.seed, *rng_key])
-            keep = np.sort(rng.choice(len(i), n, replace=False))
-            i, j = i[keep], j[keep]
-        uv = maps.pixels(i, j)
-        bodies = body[i, j].astype(int)
-        depth = maps.depth[i, j].astype(float)
-        points = camera.back_project(uv, depth)
-        xmat = data.xmat[bodies].reshape(-1, 3, 3)
-        local = np.einsum("nji,nj->ni", xmat, points - data.xpos[bodies])
-        return _Samples(uv, bodies, local, bodies, depth, np.zeros(len(i), np.int8),
-                        np.zeros((len(i), 4)))  # fmt: skip
+        i, j = self._some(*np.nonzero(interior), n, rng_key)
+        return _surface_samples(maps, data, camera, i, j, body[i, j].astype(int), kind=0)
 
     def _outline(self, maps, data: mujoco.MjData, camera: Camera, frame: int) -> _Samples:
         """Points on the model's outline in frame t (silhouette rows, kind 2)."""
@@ -494,20 +503,10 @@ class Tracker:
             return _Samples.empty()
         edge = fg.copy()
         edge[1:-1, 1:-1] &= ~(fg[:-2, 1:-1] & fg[2:, 1:-1] & fg[1:-1, :-2] & fg[1:-1, 2:])
-        i, j = np.nonzero(edge)
-        n = self.options.silhouette_samples
-        if len(i) > 2 * n:  # all outline points are kept for the contour rows' nearest points
-            rng = np.random.default_rng([self.options.seed, frame, 3])
-            keep = np.sort(rng.choice(len(i), 2 * n, replace=False))
-            i, j = i[keep], j[keep]
-        uv = maps.pixels(i, j)
+        # Twice the rows' number: the contour rows look for nearest points among all of them.
+        i, j = self._some(*np.nonzero(edge), 2 * self.options.silhouette_samples, (frame, 3))
         bodies = maps.body[i, j].astype(int)
-        depth = maps.depth[i, j].astype(float)
-        points = camera.back_project(uv, depth)
-        xmat = data.xmat[bodies].reshape(-1, 3, 3)
-        local = np.einsum("nji,nj->ni", xmat, points - data.xpos[bodies])
-        kind = np.full(len(i), 2, np.int8)
-        return _Samples(uv, bodies, local, 3_000_000 + bodies, depth, kind, np.zeros((len(i), 4)))
+        return _surface_samples(maps, data, camera, i, j, bodies, kind=2, group=3_000_000)
 
     def _contour(self, outline: _Samples, uv1: np.ndarray, mask: np.ndarray, frame: int):
         """Kind-3 rows: points of the person's outline in frame t+1, each tied to the model's
@@ -517,12 +516,7 @@ class Tracker:
         h, w = mask.shape
         m8 = mask.astype(np.uint8)
         edge = m8 - cv2.erode(m8, np.ones((3, 3), np.uint8))
-        pi, pj = np.nonzero(edge)
-        n = self.options.silhouette_samples
-        if len(pi) > n:
-            rng = np.random.default_rng([self.options.seed, frame, 4])
-            keep = np.sort(rng.choice(len(pi), n, replace=False))
-            pi, pj = pi[keep], pj[keep]
+        pi, pj = self._some(*np.nonzero(edge), self.options.silhouette_samples, (frame, 4))
         ok = np.all(np.isfinite(uv1), axis=1)
         ou = np.clip(np.round(uv1[:, 0]), 0, w - 1).astype(int)
         ov = np.clip(np.round(uv1[:, 1]), 0, h - 1).astype(int)
@@ -545,6 +539,42 @@ class Tracker:
         return dataclasses.replace(sub, kind=np.full(len(idx), 3, np.int8),
                                    groups=sub.groups + 1_000_000,
                                    target=np.concatenate([target, direction], axis=1))  # fmt: skip
+
+    @property
+    def _silhouettes(self) -> bool:
+        """The person's pixels are known and their rows asked for."""
+        return self.masks is not None and self.options.silhouette > 0
+
+    def _silhouette_rows(self, samples, maps, d, cameras, q_t, basis, r, sigmas, frames, key):
+        """Outline and contour rows for frames (t, t+1), the smoothed distance fields they
+        sample, and each row's weight for being on the person (brightness rows off the person
+        count ``off_person``; the new rows are appended with weight 1).
+
+        An outline point is a grid point just inside the model's outline: on average
+        (stride + 1) / 2 pixels in, where the person's field is that much below 0 when the two
+        agree (the caller's templates); a contour row's misfit is 0 then.
+        """
+        o = self.options
+        cam0, cam1 = cameras
+        frame, f1 = frames
+        on_person = np.ones(len(samples))
+        rows = samples.kind == 0
+        inside = self.masks(frame)[samples.uv[rows, 1].astype(int), samples.uv[rows, 0].astype(int)]
+        on_person[rows] = np.where(inside, 1.0, o.off_person)
+        outline = self._outline(maps, d, cam0, frame)
+        if not len(outline):
+            return _Samples.empty(), [None] * len(sigmas), on_person
+        field = self._distance_field(key, f1)
+        stacks = [self._stack(("sil", key), field, s) for s in sigmas]
+        _, predicted = self._warp(q_t, basis, r, outline)
+        contour = self._contour(outline, cam1.project(predicted), self.masks(f1), frame)
+        # Rows on the tracked bodies only: an untracked limb cannot follow its outline.
+        mine = np.flatnonzero(np.isin(outline.bodies, self.params.bodies))
+        if len(mine) > o.silhouette_samples:
+            mine = mine[np.linspace(0, len(mine) - 1, o.silhouette_samples).astype(int)]
+        contour = contour.subset(np.isin(contour.bodies, self.params.bodies))
+        extra = _Samples.join(outline.subset(mine), contour)
+        return extra, stacks, np.concatenate([on_person, np.ones(len(extra))])
 
     def _distance_field(self, key, frame: int) -> np.ndarray:
         """Signed distance (grey-level units) to the person's outline in ``frame``:
@@ -849,32 +879,14 @@ class Tracker:
             n = len(samples)
         stacks_sil = [None] * len(sigmas)
         on_person = np.ones(n)
-        if self.masks is not None and o.silhouette > 0:
-            mask0 = self.masks(frame)
-            rows = samples.kind == 0
-            inside = mask0[samples.uv[rows, 1].astype(int), samples.uv[rows, 0].astype(int)]
-            on_person[rows] = np.where(inside, 1.0, o.off_person)
-            outline = self._outline(maps, d, cam0, frame)
-            if len(outline):
-                field = self._distance_field(k1, f1)
-                stacks_sil = [self._stack(("sil", k1), field, s) for s in sigmas]
-                _, predicted = self._warp(q_t, basis, r, outline)
-                contour = self._contour(outline, cam1.project(predicted), self.masks(f1), frame)
-                # Rows on the tracked bodies only: an untracked limb cannot follow its outline.
-                mine = np.flatnonzero(np.isin(outline.bodies, self.params.bodies))
-                if len(mine) > o.silhouette_samples:
-                    mine = mine[np.linspace(0, len(mine) - 1, o.silhouette_samples).astype(int)]
-                contour = contour.subset(np.isin(contour.bodies, self.params.bodies))
-                extra = _Samples.join(outline.subset(mine), contour)
-                # An outline point is a grid point just inside the model's outline: on average
-                # (stride + 1) / 2 pixels in, where the person's field is that much below 0
-                # when the two agree. A contour row's misfit is 0 then.
-                inset = (maps.stride + 1) / 2
-                want = np.where(extra.kind == 2, -inset * o.silhouette_gain, 0.0)
-                templates = [np.concatenate([t, want]) for t in templates]
-                samples = _Samples.join(samples, extra)
-                on_person = np.concatenate([on_person, np.ones(len(extra))])
-                n = len(samples)
+        if self._silhouettes:
+            extra, stacks_sil, on_person = self._silhouette_rows(
+                samples, maps, d, (cam0, cam1), q_t, basis, r, sigmas, (frame, f1), k1
+            )
+            want = np.where(extra.kind == 2, -(maps.stride + 1) / 2 * o.silhouette_gain, 0.0)
+            templates = [np.concatenate([t, want]) for t in templates]
+            samples = _Samples.join(samples, extra)
+            n = len(samples)
         t2 = time.perf_counter()
         stages["image"] = t2 - t1
         # 4. solve
@@ -944,7 +956,7 @@ class Tracker:
             mujoco.mj_differentiatePos(self.model.model, dq, 1.0, q_t, q_next)
             vel = np.linalg.lstsq(basis, dq, rcond=None)[0]
         self._history.append(q_next.copy())
-        if self.masks is not None and o.silhouette > 0:
+        if self._silhouettes:
             support = self._overlap(q_next, cam1, f1)
         else:
             support = self._support(prob, cur)
