@@ -67,9 +67,13 @@ class TrackOptions:
     cond_warn : float
         Warn when the condition number passes this.
     pose_prior, pose_sigma, ankle_sigma : float
-        A prior toward the neutral pose on the rotations a side view sees least (abduction,
+        A prior toward the start (or neutral) pose on the rotations a side view sees least (abduction,
         twist, lateral bend, root pitch and roll, and the ankles): lambda in grey levels and
         sigma in rad (ankle_sigma for the ankles).
+    pose_centre : str
+        Where that prior pulls: "start" (the start frame's values: what the camera does not
+        see keeps its aligned pose; real motion holds a twisted hip or an abducted arm) or
+        "zero" (the neutral pose).
     symmetry, symmetry_sigma : float
         The prior that pulls hidden far-side limbs toward the near side's mirror image
         (lambda in grey levels, sigma in rad), weighted by how hidden the limb is; 0 for none.
@@ -134,6 +138,7 @@ class TrackOptions:
     cond_warn: float = 1e4
     pose_prior: float = 2.0
     pose_sigma: float = 0.3
+    pose_centre: str = "start"
     ankle_sigma: float = 0.6
     symmetry: float = 2.0
     mirror: str = "auto"

@@ -396,8 +396,9 @@ class Tracker:
         """The pose prior rows for this frame; also says which symmetry prior is on.
 
         - the weakly seen rotations (abduction, twist, lateral bend, root pitch and roll, and
-          the ankle, whose foot shows few pixels) toward zero: where the image says little they
-          would wander; where it does see them the image overrides the prior;
+          the ankle, whose foot shows few pixels) toward their start-frame values (or zero, see
+          TrackOptions.pose_centre): where the image says little they would wander; where it
+          does see them the image overrides the prior;
         - limbs of the far side that the camera does not see toward the near side's mirror
           image (the paper's Section 6.4): half a gait period earlier when the near side moves
           periodically ("half-period"), at the same time ("copy"); weighted by how hidden the
@@ -407,9 +408,10 @@ class Tracker:
         nv = self.model.nv
         rows, b, c = [], [], []
         if o.pose_prior > 0:
+            centre = self._history[0] if o.pose_centre == "start" and self._history else None
             for dof, sigma in self._weak:
                 rows.append(dof)
-                b.append(0.0)
+                b.append(0.0 if centre is None else float(centre[self._dof_qadr[dof]]))
                 c.append((o.pose_prior / sigma) ** 2)
         L_extra = []
         mode, period = self._mirror_mode()

@@ -188,3 +188,26 @@ def test_photometric_residual_absorbs_gain_and_offset_per_part():
     np.testing.assert_allclose(res, 0, atol=1e-9)
     value[5] += 50.0  # a pattern change stays in the residual
     assert _photometric_residual(value, template, groups, np.ones(300, bool))[5] > 45
+
+
+@pytest.mark.parametrize("centre", ["start", "zero"])
+def test_pose_prior_holds_what_the_image_does_not_show_at_the_start_pose(body_model, centre):
+    # A blank image says nothing: the weakly seen rotations follow the pose prior alone, toward
+    # the start frame's values (the default) or toward the neutral pose.
+    pset = resolve(body_model, "full")
+    q0 = body_model.qpos_from_named(
+        {"root_z": 0.9, "left_hip_abduct": 12, "right_shoulder_twist": -20}, degrees=True
+    )
+    cam = Camera.look_at([1.2, -2.6, 1.2], [0, 0, 0.95], width=160, height=120, fovy=45)
+    blank = np.full((120, 160), 128.0, np.float32)
+    tracker = Tracker(body_model, pset, options=TrackOptions(pose_centre=centre, anchor=0))
+    tracker.begin(blank, q0, cam)
+    q = q0
+    for f in range(5):
+        q, _, _ = tracker.step(f, q, (blank, blank), (cam, cam), None, keys=(f, f + 1))
+    after = body_model.named(q, degrees=True)
+    if centre == "start":
+        assert after["left_hip_abduct"] == pytest.approx(12, abs=0.05)
+        assert after["right_shoulder_twist"] == pytest.approx(-20, abs=0.05)
+    else:
+        assert abs(after["left_hip_abduct"]) < 6 and abs(after["right_shoulder_twist"]) < 10
