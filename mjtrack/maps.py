@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import cv2
 import mujoco
 import numpy as np
 
@@ -251,3 +252,30 @@ def projected_areas(model: BodyModel, data: mujoco.MjData, camera: Camera) -> np
                 hull = cv2.convexHull(pts.astype(np.float32))
                 areas[m.geom_bodyid[g]] += float(cv2.contourArea(hull))
     return areas
+
+
+def near_occluder(maps: Maps, margin: int, tol: float = 0.03) -> np.ndarray:
+    """Grid points within ``margin`` grid steps of another body that lies in front.
+
+    Parameters
+    ----------
+    maps : Maps
+    margin : int
+        Grid steps (a square neighbourhood of side ``2 * margin + 1``).
+    tol : float
+        How much nearer the other body must be, m (a limb's own curvature and the joint
+        between two parts stay below it).
+
+    Returns
+    -------
+    (h, w) ndarray of bool
+    """
+    body = maps.body.astype(np.int16)
+    kernel = np.ones((2 * margin + 1, 2 * margin + 1), np.uint8)
+    seen = body >= 0
+    highest = cv2.dilate(np.where(seen, body, -1).astype(np.int16), kernel)
+    lowest = cv2.erode(np.where(seen, body, np.iinfo(np.int16).max).astype(np.int16), kernel)
+    other = seen & ((highest != body) | (lowest != body))
+    depth = np.where(np.isfinite(maps.depth), maps.depth, 1e3).astype(np.float32)
+    nearer = cv2.erode(depth, kernel) < depth - tol
+    return other & nearer

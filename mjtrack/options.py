@@ -100,6 +100,10 @@ class TrackOptions:
         Weight of the contour rows (the person's outline drawn to the model's nearest outline
         point, see :meth:`Tracker._contour`) relative to the silhouette rows: they pull a limb
         over to where the person's is, but tie ambiguously where limbs cross.
+    occlusion_margin : int
+        Limb pixels within this many map grid steps of a part in front of them are not
+        sampled: they mix with the occluder as soon as the model is a little off, and dragged
+        a leg behind the other along with it; 0 keeps them.
     anchor_samples : int
         Anchor rows per frame (at most).
     anchor_depth_tol : float
@@ -150,6 +154,7 @@ class TrackOptions:
     silhouette_samples: int = 600
     off_person: float = 0.1
     contour: float = 0.3
+    occlusion_margin: int = 2
     anchor_samples: int = 1000
     anchor_depth_tol: float = 0.02
     seed_step: float = 0.06

@@ -140,6 +140,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "silhouette_samples": _integer(0, 100_000),
         "off_person": _number(0, 1),
         "contour": _number(0, 1e3),
+        "occlusion_margin": _integer(0, 32),
         "anchor_samples": _integer(0, 1_000_000),
         "anchor_depth_tol": _number(0, 1, lo_open=True),
         "seed_step": _number(0, 1, lo_open=True),

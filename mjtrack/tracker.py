@@ -29,7 +29,7 @@ import numpy as np
 from .camera import Camera
 from .images import bilinear, smoothed_stack
 from .jacobian import brightness_rows, group_rows, point_jacobians
-from .maps import RaycastMaps, projected_areas
+from .maps import RaycastMaps, near_occluder, projected_areas
 from .model import HINGE, SLIDE, BodyModel
 from .options import STAGES, FrameLog, TrackOptions
 from .params import ParamSet
@@ -45,6 +45,8 @@ from .symmetry import gait_period, joint_pairs, shifted
 #: Joints (by name ending) with a prior toward the neutral pose (see Tracker._pose_priors):
 #: rotations a side view sees mostly in depth, and the ankle, whose foot shows few pixels.
 WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle")
+#: Name prefixes of the limbs' bodies.
+LIMB_SIDES = ("left_", "right_")
 
 
 @dataclasses.dataclass
@@ -241,6 +243,9 @@ class Tracker:
             [int(m.dof_bodyid[dof]) if dof >= 0 else pelvis for dof in params._dofs], int
         )
         self._stack_cache: dict = {}
+        # The limbs (by the model's <side>_<segment> names): the parts a limb in front of them
+        # can drag (see TrackOptions.occlusion_margin).
+        self._limbs = [b for b, n in enumerate(model.body_names) if n.startswith(LIMB_SIDES)]
         self.begin()
         self._warned_cond = False
 
@@ -495,6 +500,11 @@ class Tracker:
         interior[:, :-1] &= body[:, :-1] == body[:, 1:]
         interior[[0, -1], :] = False
         interior[:, [0, -1]] = False
+        if self.options.occlusion_margin > 0 and body is maps.body:
+            # Limb pixels next to a part in front of them mix with it as soon as the model is
+            # a little off; left out, a limb behind another is not dragged along with it.
+            edge = near_occluder(maps, self.options.occlusion_margin)
+            interior &= ~(edge & np.isin(body, self._limbs))
         i, j = self._some(*np.nonzero(interior), n, rng_key)
         return _surface_samples(maps, data, camera, i, j, body[i, j].astype(int), kind=0)
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mjtrack.camera import Camera
-from mjtrack.maps import RaycastMaps, RenderMaps
+from mjtrack.maps import Maps, RaycastMaps, RenderMaps, near_occluder
 
 
 @pytest.fixture(scope="module")
@@ -98,3 +98,19 @@ def test_strided_ray_casting_samples_the_full_maps(body_model, posed):
     body, depth = grid.lookup(uv + 0.4)  # the nearest grid point
     np.testing.assert_array_equal(body, grid.body[i, j])
     assert (grid.lookup(np.array([[-50.0, -50.0]]))[0] == -1).all()
+
+
+def test_near_occluder_marks_the_part_behind_next_to_the_part_in_front():
+    # Body 1 (2 m away) is crossed by body 2 in front (1.5 m) and joins body 3 at its own
+    # depth (a joint); the rest is background.
+    body = np.full((20, 30), -1, np.int16)
+    depth = np.full((20, 30), np.inf, np.float32)
+    body[5:15, 2:20], depth[5:15, 2:20] = 1, 2.0
+    body[:, 10:13], depth[:, 10:13] = 2, 1.5
+    body[5:15, 20:28], depth[5:15, 20:28] = 3, 2.0
+    near = near_occluder(Maps(body, depth), 2)
+    cols = np.flatnonzero(near[10])
+    np.testing.assert_array_equal(cols, [8, 9, 13, 14])  # body 1 beside body 2 only
+    assert not near[body == 2].any()  # the part in front keeps its pixels
+    assert not near[:, 17:23].any()  # the joint between 1 and 3 and the outline are kept
+    np.testing.assert_array_equal(np.flatnonzero(near_occluder(Maps(body, depth), 1)[10]), [9, 13])
