@@ -80,8 +80,9 @@ class TrackOptions:
     mirror : str
         How hidden far-side limbs follow the near side: "half-period" (walking: the near
         side half a gait period earlier, once the period shows in the series), "copy" (both
-        sides alike, as in standing up), "auto" (half-period when the motion is periodic,
-        else nothing) or "none".
+        sides alike, as in standing up), "auto" (copy when the body stays in place, see
+        :func:`mjtrack.symmetry.in_place`; else half-period once the motion shows a period,
+        nothing before) or "none".
     hold_hidden : bool
         A part more than half hidden has its predicted velocity damped toward zero (fully when
         it is wholly hidden): what the camera does not see keeps its pose.

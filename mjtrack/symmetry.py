@@ -75,6 +75,26 @@ def shifted(series: np.ndarray, t: float) -> np.ndarray:
 
 
 MIRROR_MODES = ("auto", "half-period", "copy", "none")
+#: Below this mean horizontal root speed (m/s) a body stays in place (see :func:`in_place`).
+IN_PLACE_SPEED = 0.3
+
+
+def in_place(root_xy: np.ndarray, fps: float) -> bool:
+    """Whether a body stays in place (stands up, squats, jumps) rather than walks or runs.
+
+    Such a body moves its two sides alike, where a walker moves them half a period apart: the
+    choice ``mirror = "auto"`` makes.
+
+    Parameters
+    ----------
+    root_xy : (T, 2) ndarray
+        The root's horizontal position, m.
+    fps : float
+    """
+    if len(root_xy) < 2:
+        return True
+    path = np.linalg.norm(np.diff(root_xy, axis=0), axis=1).sum()
+    return bool(path * fps / (len(root_xy) - 1) < IN_PLACE_SPEED)
 
 
 def complete_sides(
@@ -94,8 +114,9 @@ def complete_sides(
         The tracked (camera) side.
     mode : {"auto", "half-period", "copy", "none"}
         "half-period": the far side replays the near side half a gait period later (walking);
-        "copy": it moves alike (standing up); "auto": half-period when the near side's
-        series is periodic, else copy.
+        "copy": it moves alike (standing up); "auto": copy when the body stays in place
+        (:func:`in_place`), else half-period when the near side's series is periodic, else
+        copy.
     fps : float
 
     Returns
@@ -119,6 +140,9 @@ def complete_sides(
         return out, "none", None
     near_series = out[:, [qpos_adr[n] for _, n in pairs]]
     period = None
+    root = [qpos_adr[n] for n in ("root_x", "root_y") if n in qpos_adr]
+    if mode == "auto" and len(root) == 2 and in_place(out[:, root], fps):
+        mode = "copy"
     if mode in ("auto", "half-period"):
         period = gait_period(near_series, min_lag=max(2, int(0.4 * fps)), max_lag=int(2.5 * fps))
         if period is None and mode == "half-period":

@@ -40,7 +40,7 @@ from .solve import (
     robust_scale,
     solve_step,
 )
-from .symmetry import gait_period, joint_pairs, shifted
+from .symmetry import gait_period, in_place, joint_pairs, shifted
 
 #: Joints (by name ending) with a prior toward the neutral pose (see Tracker._pose_priors):
 #: rotations a side view sees mostly in depth, and the ankle, whose foot shows few pixels.
@@ -243,6 +243,11 @@ class Tracker:
             [int(m.dof_bodyid[dof]) if dof >= 0 else pelvis for dof in params._dofs], int
         )
         self._stack_cache: dict = {}
+        self._root_xy = [
+            int(m.jnt_qposadr[model.joint_id(n)])
+            for n in ("root_x", "root_y")
+            if n in model.joint_names
+        ]
         # The limbs (by the model's <side>_<segment> names): the parts a limb in front of them
         # can drag (see TrackOptions.occlusion_margin).
         self._limbs = [b for b, n in enumerate(model.body_names) if n.startswith(LIMB_SIDES)]
@@ -391,9 +396,12 @@ class Tracker:
         if o.mirror == "copy":
             return "copy", None
         lags = (max(2, int(0.4 * self.fps)), int(2.5 * self.fps))
+        hist = np.asarray(self._history)
+        if o.mirror == "auto" and len(self._root_xy) == 2 and len(hist) > lags[0]:
+            if in_place(hist[:, self._root_xy], self.fps):
+                return "copy", None
         if len(self._history) <= 2 * lags[0]:
             return "off", None
-        hist = np.asarray(self._history)
         period = gait_period(hist[:, [p[1] for p in self._pairs]], min_lag=lags[0], max_lag=lags[1])
         return ("half-period", period) if period else ("off", None)
 

@@ -29,3 +29,33 @@ def test_joint_pairs_and_shifted(body_model):
     series = np.arange(10.0)[:, None] * [1.0, 2.0]
     np.testing.assert_allclose(shifted(series, 2.5), [2.5, 5.0])
     np.testing.assert_allclose(shifted(series, 20), [9.0, 18.0])  # clamped
+
+
+@pytest.mark.parametrize(("speed", "mode"), [(0.0, "copy"), (0.05, "copy"), (1.2, "off")])
+def test_auto_mirror_copies_the_near_side_for_a_body_that_stays_in_place(body_model, speed, mode):
+    # Half a second of history, without a gait period: a body that stays in place (squat,
+    # jump) moves its sides alike; a walker's far side is not copied.
+    from mjtrack.params import resolve
+    from mjtrack.tracker import Tracker
+
+    tracker = Tracker(body_model, resolve(body_model, "full"), fps=30.0)
+    x = body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
+    for f in range(16):
+        q = body_model.qpos_from_named({"root_z": 0.9})
+        q[x] = speed * f / 30.0
+        tracker._history.append(q)
+    assert tracker._mirror_mode()[0] == mode
+
+
+@pytest.mark.parametrize(("speed", "used"), [(0.0, "copy"), (1.2, "half-period")])
+def test_auto_replay_copies_for_a_body_in_place_and_shifts_for_a_walker(body_model, speed, used):
+    from mjtrack.symmetry import complete_sides
+
+    names = body_model.joint_names
+    adr = {n: int(body_model.model.jnt_qposadr[body_model.joint_id(n)]) for n in names}
+    T = 120
+    q = np.zeros((T, body_model.nq))
+    q[:, adr["root_x"]] = speed * np.arange(T) / 30.0
+    q[:, adr["right_knee"]] = 0.5 + 0.4 * np.sin(2 * np.pi * np.arange(T) / 33.0)
+    _, mode, _ = complete_sides(names, adr, q, {"root_x", "right_knee"}, "right", "auto", 30.0)
+    assert mode == used
