@@ -101,6 +101,10 @@ class TrackOptions:
         Weight of the contour rows (the person's outline drawn to the model's nearest outline
         point, see :meth:`Tracker._contour`) relative to the silhouette rows: they pull a limb
         over to where the person's is, but tie ambiguously where limbs cross.
+    refine : int
+        With silhouette rows on: passes (0 to 2, at steps of 3 degrees and 1 cm, then half
+        that) of the silhouette refinement after each frame's solve (see
+        :meth:`Tracker._refine`); 0 for none.
     occlusion_margin : int
         Limb pixels within this many map grid steps of a part in front of them are not
         sampled: they mix with the occluder as soon as the model is a little off, and dragged
@@ -156,6 +160,7 @@ class TrackOptions:
     off_person: float = 0.1
     contour: float = 0.3
     occlusion_margin: int = 2
+    refine: int = 2
     anchor_samples: int = 1000
     anchor_depth_tol: float = 0.02
     seed_step: float = 0.06

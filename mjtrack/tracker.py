@@ -45,6 +45,10 @@ from .symmetry import gait_period, in_place, joint_pairs, shifted
 #: Joints (by name ending) with a prior toward the neutral pose (see Tracker._pose_priors):
 #: rotations a side view sees mostly in depth, and the ankle, whose foot shows few pixels.
 WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle")
+#: Grid step (pixels) of the silhouette refinement's overlap score.
+REFINE_STRIDE = 3
+#: Distances from the person's pixels count up to this, pixels.
+REFINE_REACH = 100.0
 #: Name prefixes of the limbs' bodies.
 LIMB_SIDES = ("left_", "right_")
 
@@ -206,8 +210,9 @@ class Tracker:
         self.options = options or TrackOptions()
         self.warn = warn or (lambda msg: None)
         o = self.options
+        self._rays = RaycastMaps(model)  # also for the silhouette refinement, at any maps
         if o.maps == "raycast":
-            self._maps = RaycastMaps(model)
+            self._maps = self._rays
         elif o.maps == "render":
             self._maps = None  # made on first use, at the image size
         else:
@@ -243,6 +248,13 @@ class Tracker:
             [int(m.dof_bodyid[dof]) if dof >= 0 else pelvis for dof in params._dofs], int
         )
         self._stack_cache: dict = {}
+        # (qpos address, step) of the silhouette refinement's coordinates: the tracked hinges
+        # and the root's position.
+        self._refine_coords = [
+            (int(m.jnt_qposadr[model.joint_id(n)]), math.radians(3.0) if a else 0.01)
+            for n, a in zip(params.names, params.angular, strict=True)
+            if n in model.joint_names and n not in ("root_y",) and not n.endswith("_twist")
+        ]
         self._root_xy = [
             int(m.jnt_qposadr[model.joint_id(n)])
             for n in ("root_x", "root_y")
@@ -610,6 +622,60 @@ class Tracker:
             self._stack_cache[ck] = field.astype(np.float32)
         return self._stack_cache[ck]
 
+    def _refine(self, q: np.ndarray, camera: Camera, frame: int) -> np.ndarray:
+        """Polish the pose on the person's silhouette: a coordinate search over the tracked
+        joints and the root's position on the overlap score of ``mjtrack init`` (IoU less a
+        distance term), in small steps (``refine`` rounds).
+
+        The brightness rows see a plain limb only at its edges; the silhouette says where the
+        whole limb is. The step is kept only where the score improves.
+        """
+        o = self.options
+        score = self._silhouette_score(camera, frame)
+        best = score(q)
+        for scale in (1.0, 0.5)[: o.refine]:  # one pass over the coordinates per step size
+            for a, step in self._refine_coords:
+                for sign in (1.0, -1.0):
+                    trial = q.copy()
+                    trial[a] += sign * step * scale
+                    self.model.clip_to_range(trial)
+                    s = score(trial)
+                    if s > best + 1e-4:
+                        q, best = trial, s
+                        break
+        return q
+
+    def _silhouette_score(self, camera: Camera, frame: int):
+        """score(q): IoU of the model's silhouette with the person's pixels (on a grid of
+        every ``REFINE_STRIDE``-th pixel) less 0.02 x the mean distance, pixels, of the model's
+        pixels from the person's."""
+        mask = self.masks(frame)
+        key = ("to_mask", frame)
+        if key not in self._stack_cache:
+            to = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 3)
+            self._stack_cache[key] = np.minimum(to, REFINE_REACH)
+        to_mask = self._stack_cache[key]
+        area = float(mask.sum())
+        if area == 0:  # nobody to fit to
+            return lambda q: 0.0
+        s = REFINE_STRIDE
+        H, W = mask.shape
+
+        def score(q):
+            maps = self._rays(self.model.kinematics(q, self._data_n), camera, s)
+            fg = maps.body >= 0
+            if not fg.any():
+                return -1e9
+            v = np.clip(maps.v0 + np.arange(fg.shape[0]) * s, 0, H - 1)
+            u = np.clip(maps.u0 + np.arange(fg.shape[1]) * s, 0, W - 1)
+            inside = mask[np.ix_(v, u)]
+            inter = float(np.sum(fg & inside)) * s * s
+            union = float(fg.sum()) * s * s + area - inter
+            far = to_mask[np.ix_(v, u)][fg].mean()
+            return inter / max(union, 1.0) - 0.02 * far
+
+        return score
+
     def set_reference(self, image: np.ndarray, q: np.ndarray, camera: Camera) -> None:
         """Remember the start frame's appearance of the body surface (the anchor).
 
@@ -975,6 +1041,8 @@ class Tracker:
             dq = np.empty(self.model.nv)
             mujoco.mj_differentiatePos(self.model.model, dq, 1.0, q_t, q_next)
             vel = np.linalg.lstsq(basis, dq, rcond=None)[0]
+        if self._silhouettes and o.refine > 0:
+            q_next = self._refine(q_next, cam1, f1)
         self._history.append(q_next.copy())
         if self._silhouettes:
             support = self._overlap(q_next, cam1, f1)

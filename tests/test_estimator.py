@@ -211,3 +211,27 @@ def test_pose_prior_holds_what_the_image_does_not_show_at_the_start_pose(body_mo
         assert after["right_shoulder_twist"] == pytest.approx(-20, abs=0.05)
     else:
         assert abs(after["left_hip_abduct"]) < 6 and abs(after["right_shoulder_twist"]) < 10
+
+
+def test_silhouette_refinement_moves_a_misplaced_limb_back_onto_the_person(body_model):
+    from mjtrack.maps import RaycastMaps
+
+    cam = Camera.look_at([0.4, -3.0, 1.1], [0, 0, 0.9], width=320, height=240, fovy=45)
+    truth = body_model.qpos_from_named(
+        {"root_z": 0.92, "right_hip_flex": 25, "right_knee": 40, "right_elbow": 30}, degrees=True
+    )
+    person = RaycastMaps(body_model)(body_model.kinematics(truth), cam).body >= 0
+    pset = resolve(body_model, "side", side="right")
+    tracker = Tracker(body_model, pset, masks=lambda frame: person)
+    off = body_model.qpos_from_named(
+        {"root_x": 0.02, "root_z": 0.92, "right_hip_flex": 31, "right_knee": 33, "right_elbow": 30},
+        degrees=True,
+    )
+    score = tracker._silhouette_score(cam, 0)
+    refined = tracker._refine(off, cam, 0)
+    assert score(refined) > score(off) + 0.02
+    err = {n: abs(v) for n, v in body_model.named(refined - truth, degrees=True).items()}
+    before = {n: abs(v) for n, v in body_model.named(off - truth, degrees=True).items()}
+    assert err["right_knee"] < before["right_knee"] - 2
+    assert err["right_hip_flex"] < before["right_hip_flex"] - 2
+    assert abs(refined[0] - truth[0]) < 0.02  # root_x, m
