@@ -662,7 +662,10 @@ class Tracker:
         H, W = mask.shape
 
         def score(q):
-            maps = self._rays(self.model.kinematics(q, self._data_n), camera, s)
+            d = self._data_n
+            d.qpos[:] = q
+            mujoco.mj_kinematics(self.model.model, d)  # poses only: the rays need no more
+            maps = self._rays(d, camera, s)
             fg = maps.body >= 0
             if not fg.any():
                 return -1e9
