@@ -86,9 +86,14 @@ def measure(seq_dir: Path, params: str, *, options=None, direction=None, start=N
     }
 
 
+def _fmt(value: float, digits: int) -> str:
+    """A figure, or "-" where there is none (no keypoint or joint explained by the profile)."""
+    return "-" if not np.isfinite(value) else f"{value:.{digits}f}"
+
+
 def _row(name, size, condition, m) -> list:
-    return [name, size, condition, m["params"], m["frames"], f"{m['joint']:.2f}", f"{m['mpjpe']:.1f}",
-            f"{m['root']:.1f}", m["past"], f"{m['fps']:.0f}"] + [f"{v:.2f}" for v in m["stages"]]  # fmt: skip
+    return [name, size, condition, m["params"], m["frames"], _fmt(m["joint"], 2), _fmt(m["mpjpe"], 1),
+            _fmt(m["root"], 1), m["past"], _fmt(m["fps"], 0)] + [_fmt(v, 2) for v in m["stages"]]  # fmt: skip
 
 
 def markdown(columns, rows) -> str:

@@ -120,3 +120,27 @@ def test_no_half_written_result_when_tracking_fails(tmp_path, capsys, synth_seq)
     assert status == 2 and "000002.png: cannot read the image" in err
     assert not (seq / "result.npz").exists()
     assert not [p for p in seq.iterdir() if p.name.startswith(".result")]
+
+
+def test_bench_prints_and_writes_its_table(tmp_path, capsys):
+    md, csv = tmp_path / "bench.md", tmp_path / "bench.csv"
+    status, out, _ = run_cli(
+        capsys, "bench", "--suite", "procedural", "--sizes", "96x72", "--profiles", "walk",
+        "--frames", "4", "--work", tmp_path / "work", "--markdown", md, "--csv", csv, "-q",
+    )  # fmt: skip
+    assert status == 0
+    rows = [line for line in out.splitlines() if line.startswith("| ") and "96x72" in line]
+    assert [r.split("|")[1].strip() for r in rows] == ["walk", "stairs", "chair", "corner"]
+    assert md.read_text().count("96x72") == 4
+    lines = csv.read_text().splitlines()
+    assert len(lines) >= 5 and "nan" not in csv.read_text()
+    for r in rows:
+        cells = [c.strip() for c in r.split("|")[1:-1]]
+        assert all(c.replace(".", "").isdigit() for c in cells[3:]), cells
+
+
+def test_bench_cells_without_a_figure_say_so():
+    from mjtrack.bench import _fmt
+
+    # A profile that explains no keypoint of a motion has no MPJPE there: "-", not "nan".
+    assert _fmt(float("nan"), 1) == "-" and _fmt(12.345, 1) == "12.3"
