@@ -104,7 +104,9 @@ class TrackOptions:
     refine : int
         With silhouette rows on: passes (0 to 2, at steps of 3 degrees and 1 cm, then half
         that) of the silhouette refinement after each frame's solve (see
-        :meth:`Tracker._refine`); 0 for none.
+        :meth:`Tracker._refine`); 0 for none (the default: it raises the overlap with the
+        mask, but it also fits the mask's errors, and on a fixed-camera synthetic walk with
+        ground truth it made the 3-D pose worse, 0.9 -> 6.9 degrees).
     occlusion_margin : int
         Limb pixels within this many map grid steps of a part in front of them are not
         sampled: they mix with the occluder as soon as the model is a little off, and dragged
@@ -160,7 +162,7 @@ class TrackOptions:
     off_person: float = 0.1
     contour: float = 0.3
     occlusion_margin: int = 2
-    refine: int = 2
+    refine: int = 0
     anchor_samples: int = 1000
     anchor_depth_tol: float = 0.02
     seed_step: float = 0.06
