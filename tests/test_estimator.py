@@ -222,7 +222,7 @@ def test_silhouette_refinement_moves_a_misplaced_limb_back_onto_the_person(body_
     )
     person = RaycastMaps(body_model)(body_model.kinematics(truth), cam).body >= 0
     pset = resolve(body_model, "side", side="right")
-    tracker = Tracker(body_model, pset, masks=lambda frame: person)
+    tracker = Tracker(body_model, pset, masks=lambda frame: person, options=TrackOptions(refine=2))
     off = body_model.qpos_from_named(
         {"root_x": 0.02, "root_z": 0.92, "right_hip_flex": 31, "right_knee": 33, "right_elbow": 30},
         degrees=True,
