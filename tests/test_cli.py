@@ -144,3 +144,15 @@ def test_bench_cells_without_a_figure_say_so():
 
     # A profile that explains no keypoint of a motion has no MPJPE there: "-", not "nan".
     assert _fmt(float("nan"), 1) == "-" and _fmt(12.345, 1) == "12.3"
+
+
+def test_a_closed_pipe_ends_quietly(tmp_path, synth_seq):
+    # mjtrack eval ... | head -0: the reader is gone before the report is written.
+    seq = synth_seq("walk", frames=6, size=(160, 120))
+    res = tmp_path / "r.npz"
+    assert main(["run", str(seq), "-o", str(res), "-q"]) == 0
+    cmd = [sys.executable, "-m", "mjtrack.cli", "eval", str(res), str(seq / "truth.npz")]
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE) as proc:
+        proc.stdout.close()
+        err = proc.stderr.read()
+    assert proc.returncode == 141 and b"Traceback" not in err, err
