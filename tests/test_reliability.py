@@ -64,9 +64,16 @@ def test_set_overrides_a_track_setting_and_refuses_unknown_keys(synth_seq, tmp_p
 
 
 # --------------------------------------------------------------------------- nothing is lost
+def _restore_sigint():
+    # A runner started in the background (``cmd &`` in a script) ignores SIGINT, and its
+    # children inherit that; Python then installs no KeyboardInterrupt handler.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _mjtrack(*argv):
     return subprocess.Popen([sys.executable, "-m", "mjtrack.cli", *map(str, argv)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=_restore_sigint)  # fmt: skip
 
 
 def _wait_for(path, proc, timeout=60):
