@@ -361,13 +361,7 @@ class Tracker:
         """IoU of the model's silhouette at ``q`` with the person's pixels in ``frame``: the
         support where the person's pixels are known (see FrameLog.support)."""
         maps = self._maps_at(self.model.kinematics(q, self._data_n), camera)
-        mask = self.masks(frame)
-        fg = maps.body >= 0
-        h, w = fg.shape
-        v = np.clip(maps.v0 + np.arange(h) * maps.stride, 0, mask.shape[0] - 1)
-        u = np.clip(maps.u0 + np.arange(w) * maps.stride, 0, mask.shape[1] - 1)
-        inter = float(np.sum(fg & mask[np.ix_(v, u)])) * maps.stride**2
-        union = float(fg.sum()) * maps.stride**2 + float(mask.sum()) - inter
+        inter, union, _ = _grid_overlap(maps, self.masks(frame))
         return inter / union if union > 0 else 0.0
 
     def _status(self, residual, level, support, clipped, q_next) -> str:
@@ -625,7 +619,7 @@ class Tracker:
     def _refine(self, q: np.ndarray, camera: Camera, frame: int) -> np.ndarray:
         """Polish the pose on the person's silhouette: a coordinate search over the tracked
         joints and the root's position on the overlap score of ``mjtrack init`` (IoU less a
-        distance term), in small steps (``refine`` rounds).
+        distance term), in small steps (``refine`` passes).
 
         The brightness rows see a plain limb only at its edges; the silhouette says where the
         whole limb is. The step is kept only where the score improves.
@@ -658,24 +652,17 @@ class Tracker:
         area = float(mask.sum())
         if area == 0:  # nobody to fit to
             return lambda q: 0.0
-        s = REFINE_STRIDE
-        H, W = mask.shape
 
         def score(q):
             d = self._data_n
             d.qpos[:] = q
             mujoco.mj_kinematics(self.model.model, d)  # poses only: the rays need no more
-            maps = self._rays(d, camera, s)
+            maps = self._rays(d, camera, REFINE_STRIDE)
             fg = maps.body >= 0
             if not fg.any():
                 return -1e9
-            v = np.clip(maps.v0 + np.arange(fg.shape[0]) * s, 0, H - 1)
-            u = np.clip(maps.u0 + np.arange(fg.shape[1]) * s, 0, W - 1)
-            inside = mask[np.ix_(v, u)]
-            inter = float(np.sum(fg & inside)) * s * s
-            union = float(fg.sum()) * s * s + area - inter
-            far = to_mask[np.ix_(v, u)][fg].mean()
-            return inter / max(union, 1.0) - 0.02 * far
+            inter, union, at = _grid_overlap(maps, mask, area)
+            return inter / max(union, 1.0) - 0.02 * to_mask[at][fg].mean()
 
         return score
 
@@ -1068,6 +1055,21 @@ class Tracker:
             support=support,
         )
         return q_next, vel, log
+
+
+def _grid_overlap(maps, mask: np.ndarray, area: float | None = None):
+    """How the model's silhouette on the maps' grid (each point standing for stride^2 pixels)
+    overlaps a mask (H, W) of bool: the pixels they share, the pixels of their union, and the
+    grid points' index into the mask (``mask[at]`` is the mask on the grid). ``area`` is the
+    mask's pixel count, when known."""
+    fg = maps.body >= 0
+    h, w = fg.shape
+    v = np.clip(maps.v0 + np.arange(h) * maps.stride, 0, mask.shape[0] - 1)
+    u = np.clip(maps.u0 + np.arange(w) * maps.stride, 0, mask.shape[1] - 1)
+    at = np.ix_(v, u)
+    inter = float(np.sum(fg & mask[at])) * maps.stride**2
+    area = float(mask.sum()) if area is None else area
+    return inter, float(fg.sum()) * maps.stride**2 + area - inter, at
 
 
 def _photometric_residual(value, template, g, valid, lo=0.5, hi=2.0):
