@@ -67,9 +67,9 @@ class TrackOptions:
     cond_warn : float
         Warn when the condition number passes this.
     pose_prior, pose_sigma, ankle_sigma : float
-        A prior toward the start (or neutral) pose on the rotations a side view sees least (abduction,
-        twist, lateral bend, root pitch and roll, and the ankles): lambda in grey levels and
-        sigma in rad (ankle_sigma for the ankles).
+        A prior toward the start (or neutral) pose on the rotations a side view sees least
+        (abduction, twist, lateral bend, root pitch and roll, and the ankles): lambda in grey
+        levels and sigma in rad (ankle_sigma for the ankles).
     pose_centre : str
         Where that prior pulls: "start" (the start frame's values: what the camera does not
         see keeps its aligned pose; real motion holds a twisted hip or an abducted arm) or
