@@ -404,7 +404,8 @@ class Tracker:
         lags = (max(2, int(0.4 * self.fps)), int(2.5 * self.fps))
         hist = np.asarray(self._history)
         if o.mirror == "auto" and len(self._root_xy) == 2 and len(hist) > lags[0]:
-            if in_place(hist[:, self._root_xy], self.fps):
+            # Judged over the last two seconds: someone who stood and then walks off is a walker.
+            if in_place(hist[-int(2 * self.fps) :, self._root_xy], self.fps):
                 return "copy", None
         if len(self._history) <= 2 * lags[0]:
             return "off", None

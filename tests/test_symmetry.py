@@ -59,3 +59,17 @@ def test_auto_replay_copies_for_a_body_in_place_and_shifts_for_a_walker(body_mod
     q[:, adr["right_knee"]] = 0.5 + 0.4 * np.sin(2 * np.pi * np.arange(T) / 33.0)
     _, mode, _ = complete_sides(names, adr, q, {"root_x", "right_knee"}, "right", "auto", 30.0)
     assert mode == used
+
+
+def test_auto_mirror_judges_staying_in_place_on_the_last_seconds(body_model):
+    # Eight seconds standing, then a second and a half of walking: a walker by now.
+    from mjtrack.params import resolve
+    from mjtrack.tracker import Tracker
+
+    tracker = Tracker(body_model, resolve(body_model, "full"), fps=30.0)
+    x = body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
+    for f in range(285):
+        q = body_model.qpos_from_named({"root_z": 0.9})
+        q[x] = max(0, f - 240) * 1.2 / 30.0
+        tracker._history.append(q)
+    assert tracker._mirror_mode()[0] != "copy"
