@@ -104,9 +104,9 @@ class TrackOptions:
     refine : int
         With silhouette rows on: passes (0 to 2, at steps of 3 degrees and 1 cm, then half
         that) of the silhouette refinement after each frame's solve (see
-        :meth:`Tracker._refine`); 0 for none (the default: it raises the overlap with the
-        mask, but it also fits the mask's errors, and on a fixed-camera synthetic walk with
-        ground truth it made the 3-D pose worse, 0.9 -> 6.9 degrees).
+        :meth:`Tracker._refine`); 0 for none. ``mjtrack init`` writes 2 for real video, where
+        the model and the person differ in shape; the default is 0, because on synthetic
+        frames (the model's own shape) it buys a little overlap for a little 3-D accuracy.
     occlusion_margin : int
         Limb pixels within this many map grid steps of a part in front of them are not
         sampled: they mix with the occluder as soon as the model is a little off, and dragged

@@ -28,6 +28,7 @@ def test_init_finds_the_person_and_fits_the_start_pose(tmp_path, capsys):
     assert (
         abs(np.hypot(person[0] - cam[0], person[1] - cam[1]) - true_distance) < 0.1 * true_distance
     )
+    assert s["track"]["silhouette"] > 0 and s["track"]["refine"] == 2  # real-video options
     assert list((seq).glob("init_*.png"))
     # The settings it wrote are a valid sequence to track.
     assert main(["run", str(seq), "-q", "--direction", "forward"]) == 0
