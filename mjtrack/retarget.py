@@ -6,8 +6,8 @@ joint values are solved (Gauss-Newton, warm-started from the last frame) so that
 where the source's bones point: thighs, shins, feet, upper arms, forearms, the spine, the hip
 line and the shoulder line. Ball joints of the source so become the model's hinge angles, and
 different proportions do not matter. The root follows the source's pelvis, scaled by the ratio
-of leg lengths, and the clip is turned to walk along +x and lowered so that the feet rest on the
-floor.
+of leg lengths, the clip is turned to walk along +x, and the model's height is corrected frame
+by frame so that its feet rest on the floor wherever the source's do.
 """
 
 from __future__ import annotations
@@ -142,7 +142,7 @@ def retarget(
     src = {k: (v - origin) @ Rz.T for k, v in src.items()}
     root_target = src["pelvis"] * scale
     qpos = _solve(model, pts, src, root_target, iterations)
-    qpos = _on_the_floor(model, qpos)
+    qpos = _on_the_floor(model, qpos, src, scale)
     return Retargeted(qpos, fps, matched, unused, float(scale))
 
 
@@ -222,11 +222,43 @@ def _solve(model: BodyModel, pts: dict, src: dict, root_target: np.ndarray, iter
     return out
 
 
-def _on_the_floor(model: BodyModel, qpos: np.ndarray) -> np.ndarray:
-    """Lower (or raise) the whole clip so that the feet rest on the floor (z = 0)."""
+def _on_the_floor(model: BodyModel, qpos: np.ndarray, src: dict, scale: float) -> np.ndarray:
+    """Raise or lower the model, frame by frame, so that its lowest sole point is on the floor
+    (z = 0) wherever a source foot rests on the source's floor (see _contacts); in between
+    (a run's flight, a jump) the correction is interpolated, so the body keeps the source's
+    height above the floor.
+
+    The root follows the source's pelvis scaled by the legs' length, but the model's legs
+    have their own proportions, so with bent knees (a squat) their feet would float or sink.
+    """
     soles = [model.site_names.index(f"{s}_{p}") for s in SIDES for p in ("heel", "toe")]
     lowest = np.array([model.kinematics(q).site_xpos[soles, 2].min() for q in qpos])
+    contact = _contacts(src, scale)
+    t = np.arange(len(qpos))
+    if contact.any():
+        offset = np.interp(t, t[contact], -lowest[contact])
+    else:  # never standing: the lowest frames on the floor
+        offset = np.full(len(qpos), -np.percentile(lowest, 5))
     out = qpos.copy()
-    iz = model.model.jnt_qposadr[model.joint_id("root_z")]
-    out[:, iz] -= np.percentile(lowest, 5)
+    out[:, model.model.jnt_qposadr[model.joint_id("root_z")]] += offset
     return out
+
+
+#: A source foot rests on the floor while its lowest point (ankle or toe) is within this
+#: height (m, model scale) of where it rests.
+CONTACT_HEIGHT = 0.03
+
+
+def _contacts(src: dict, scale: float) -> np.ndarray:
+    """(T,) bool: the frames where some source foot is on the floor.
+
+    Each foot point's resting height is its 5th percentile over the clip (a foot is down for
+    more than that share of any clip that stands or walks); a frame is in contact where the
+    lowest point above its own resting height is under CONTACT_HEIGHT.
+    """
+    heights = []
+    for s in SIDES:
+        for p in ("ankle", "toe"):
+            z = src[f"{s}_{p}"][:, 2] * scale
+            heights.append(z - np.percentile(z, 5))
+    return np.min(heights, axis=0) < CONTACT_HEIGHT

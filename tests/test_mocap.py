@@ -1,5 +1,7 @@
 """Motion capture: BVH and ASF/AMC parsing, retargeting onto the model, a retargeted clip tracked."""
 
+import re
+
 import numpy as np
 import pytest
 from conftest import SHARED_DATA
@@ -119,9 +121,9 @@ JOINTS = ["LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "Righ
 NCH = 6 + 3 * len(JOINTS)
 
 
-def bvh_text(frames):
+def bvh_text(frames, template=BVH):
     rows = "\n".join(" ".join(f"{v:.6f}" for v in f) for f in frames)
-    return BVH.replace("{n}", str(len(frames))).replace("{rows}", rows)
+    return template.replace("{n}", str(len(frames))).replace("{rows}", rows)
 
 
 def frame(**angles):
@@ -195,6 +197,50 @@ def test_source_and_model_agree_on_limb_directions(body_model, tmp_path):
             angle_model = np.degrees(np.arccos(-u[2] / np.linalg.norm(u)))
             angle_src = np.degrees(np.arccos(-v[2] / np.linalg.norm(v)))
             assert angle_model == pytest.approx(angle_src, abs=2.0), (t, a, b)
+
+
+def _with_offsets(bvh: str, offsets: dict) -> str:
+    """The BVH text with the OFFSET of each named joint replaced."""
+    for joint, offset in offsets.items():
+        bvh, n = re.subn(rf"(JOINT {joint}\n\s*{{\n\s*OFFSET )[^\n]*", rf"\g<1>{offset}", bvh)
+        assert n == 1, joint
+    return bvh
+
+
+def _lowest_sole(model, qpos):
+    soles = [model.site_names.index(f"{s}_{p}") for s in ("left", "right") for p in ("heel", "toe")]
+    return np.array([model.kinematics(q).site_xpos[soles, 2].min() for q in qpos])
+
+
+def test_feet_stay_on_the_floor_in_a_squat_and_leave_it_in_a_jump(body_model, tmp_path):
+    """The source's shins are twice its thighs (the model's are alike): in a squat the model's
+    feet would float if its root just followed the source's pelvis; they are kept on the floor
+    while the source's are, and in a jump the body rises as high as the source's."""
+    thigh, shin = 2.67, 5.33
+    bvh = _with_offsets(BVH, {f"{s}{j}": f"0 -{v} 0" for s in ("Left", "Right")
+                              for j, v in (("Leg", thigh), ("Foot", shin))})  # fmt: skip
+    squat, jump = [], []
+    for a in np.radians(np.linspace(0, 50, 12)):  # thigh forward by a, shin back by a
+        f = frame(**{f"{s}{j}__X": np.degrees(v) for s in ("Left", "Right")
+                     for j, v in (("UpLeg", -a), ("Leg", 2 * a), ("Foot", -a))})  # fmt: skip
+        f[1] = 9.0 - (thigh + shin) * (1 - np.cos(a))  # the source's ankles stay where they are
+        squat.append(f)
+    for h in np.concatenate([np.zeros(5), np.sin(np.linspace(0, np.pi, 9)) * 2.0, np.zeros(5)]):
+        f = frame()
+        f[1] = 9.0 + h
+        jump.append(f)
+    for name, frames in (("squat", squat), ("jump", jump)):
+        (tmp_path / f"{name}.bvh").write_text(bvh_text(frames, bvh))
+    r = retarget(body_model, read_clip(tmp_path / "squat.bvh"), fps=30)
+    knee = np.degrees(r.qpos[:, body_model.joint_names.index("left_knee")])
+    assert knee.max() > 80  # it squats
+    assert np.abs(_lowest_sole(body_model, r.qpos)).max() < 0.002
+    r = retarget(body_model, read_clip(tmp_path / "jump.bvh"), fps=30)
+    low = _lowest_sole(body_model, r.qpos)
+    t = np.arange(len(r.qpos)) / 30
+    src_t = np.arange(len(jump)) / 30
+    src_h = np.interp(t, src_t, [f[1] - 9.0 for f in jump]) * r.scale
+    assert np.abs(low - src_h).max() < 0.01  # on the floor, then as high as the source
 
 
 def test_unknown_joints_are_listed_not_guessed(tmp_path):
@@ -278,7 +324,7 @@ def test_shared_clips_read_and_retarget(body_model, clip_name, skeleton):
         body_model.site_names.index(f"{s}_{p}") for s in ("left", "right") for p in ("heel", "toe")
     ]
     low = np.array([body_model.kinematics(q).site_xpos[soles, 2].min() for q in r.qpos])
-    assert abs(np.median(low)) < 0.05
+    assert np.median(np.abs(low)) < 0.005
 
 
 def test_a_retargeted_clip_tracks_within_bounds(tmp_path):
