@@ -142,7 +142,7 @@ def retarget(
     src = {k: (v - origin) @ Rz.T for k, v in src.items()}
     root_target = src["pelvis"] * scale
     qpos = _solve(model, pts, src, root_target, iterations)
-    qpos = _on_the_floor(model, qpos, src, scale)
+    qpos = _on_the_floor(model, qpos, src, scale, fps)
     return Retargeted(qpos, fps, matched, unused, float(scale))
 
 
@@ -222,7 +222,7 @@ def _solve(model: BodyModel, pts: dict, src: dict, root_target: np.ndarray, iter
     return out
 
 
-def _on_the_floor(model: BodyModel, qpos: np.ndarray, src: dict, scale: float) -> np.ndarray:
+def _on_the_floor(model: BodyModel, qpos: np.ndarray, src: dict, scale: float, fps: float):
     """Raise or lower the model, frame by frame, so that its lowest sole point is on the floor
     (z = 0) wherever a source foot rests on the source's floor (see _contacts); in between
     (a run's flight, a jump) the correction is interpolated, so the body keeps the source's
@@ -233,7 +233,7 @@ def _on_the_floor(model: BodyModel, qpos: np.ndarray, src: dict, scale: float) -
     """
     soles = [model.site_names.index(f"{s}_{p}") for s in SIDES for p in ("heel", "toe")]
     lowest = np.array([model.kinematics(q).site_xpos[soles, 2].min() for q in qpos])
-    contact = _contacts(src, scale)
+    contact = _contacts(src, scale, fps)
     t = np.arange(len(qpos))
     if contact.any():
         offset = np.interp(t, t[contact], -lowest[contact])
@@ -244,21 +244,25 @@ def _on_the_floor(model: BodyModel, qpos: np.ndarray, src: dict, scale: float) -
     return out
 
 
-#: A source foot rests on the floor while its lowest point (ankle or toe) is within this
-#: height (m, model scale) of where it rests.
-CONTACT_HEIGHT = 0.03
+#: A source foot point rests on the floor while it is within this height (m, model scale) of
+#: where it rests and moves slower than this speed (m/s).
+CONTACT_HEIGHT, CONTACT_SPEED = 0.03, 0.5
 
 
-def _contacts(src: dict, scale: float) -> np.ndarray:
-    """(T,) bool: the frames where some source foot is on the floor.
+def _contacts(src: dict, scale: float, fps: float) -> np.ndarray:
+    """(T,) bool: the frames where some source foot point (ankle or toe) is on the floor.
 
-    Each foot point's resting height is its 5th percentile over the clip (a foot is down for
-    more than that share of any clip that stands or walks); a frame is in contact where the
-    lowest point above its own resting height is under CONTACT_HEIGHT.
+    Each point's resting height is its 5th percentile over the clip (a foot is down for more
+    than that share of any clip that stands or walks); a point is on the floor where it is
+    less than CONTACT_HEIGHT above that and slower than CONTACT_SPEED (a foot that lifts off
+    is still low for a frame or two, but already fast).
     """
-    heights = []
+    on = []
     for s in SIDES:
         for p in ("ankle", "toe"):
-            z = src[f"{s}_{p}"][:, 2] * scale
-            heights.append(z - np.percentile(z, 5))
-    return np.min(heights, axis=0) < CONTACT_HEIGHT
+            x = src[f"{s}_{p}"] * scale
+            speed = np.linalg.norm(np.gradient(x, axis=0), axis=1) * fps
+            on.append(
+                (x[:, 2] - np.percentile(x[:, 2], 5) < CONTACT_HEIGHT) & (speed < CONTACT_SPEED)
+            )
+    return np.any(on, axis=0)

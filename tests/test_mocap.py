@@ -223,7 +223,9 @@ def test_feet_stay_on_the_floor_in_a_squat_and_leave_it_in_a_jump(body_model, tm
     for a in np.radians(np.linspace(0, 50, 12)):  # thigh forward by a, shin back by a
         f = frame(**{f"{s}{j}__X": np.degrees(v) for s in ("Left", "Right")
                      for j, v in (("UpLeg", -a), ("Leg", 2 * a), ("Foot", -a))})  # fmt: skip
-        f[1] = 9.0 - (thigh + shin) * (1 - np.cos(a))  # the source's ankles stay where they are
+        # The source's ankles stay where they are (the hips go down and back).
+        f[1] = 9.0 - (thigh + shin) * (1 - np.cos(a))
+        f[2] = (shin - thigh) * np.sin(a)
         squat.append(f)
     for h in np.concatenate([np.zeros(5), np.sin(np.linspace(0, np.pi, 9)) * 2.0, np.zeros(5)]):
         f = frame()
@@ -319,12 +321,13 @@ def test_shared_clips_read_and_retarget(body_model, clip_name, skeleton):
     assert body_model.out_of_range(r.qpos[0]) == []
     knee = np.degrees(r.qpos[:, body_model.joint_names.index("left_knee")])
     assert knee.max() - knee.min() > 20  # the legs move
-    # Feet on the floor: the lowest sole point is near zero most of the time.
+    # Feet on the floor while standing (a quarter of the frames at least, in the run too),
+    # never far into it.
     soles = [
         body_model.site_names.index(f"{s}_{p}") for s in ("left", "right") for p in ("heel", "toe")
     ]
     low = np.array([body_model.kinematics(q).site_xpos[soles, 2].min() for q in r.qpos])
-    assert np.median(np.abs(low)) < 0.005
+    assert np.percentile(np.abs(low), 25) < 0.002 and low.min() > -0.02
 
 
 def test_a_retargeted_clip_tracks_within_bounds(tmp_path):
