@@ -323,10 +323,7 @@ def test_shared_clips_read_and_retarget(body_model, clip_name, skeleton):
     assert knee.max() - knee.min() > 20  # the legs move
     # Feet on the floor while standing (a quarter of the frames at least, in the run too),
     # never far into it.
-    soles = [
-        body_model.site_names.index(f"{s}_{p}") for s in ("left", "right") for p in ("heel", "toe")
-    ]
-    low = np.array([body_model.kinematics(q).site_xpos[soles, 2].min() for q in r.qpos])
+    low = _lowest_sole(body_model, r.qpos)
     assert np.percentile(np.abs(low), 25) < 0.002 and low.min() > -0.02
 
 
