@@ -1,7 +1,10 @@
 """``mjtrack init``: write a sequence's settings from its frames alone (fixed camera).
 
-The person's pixels come from a median background model. A level camera is assumed (its field
-of view given, or 50 degrees); the person's height in pixels gives their distance (for a body of
+The person's pixels come from a median background model. A level camera is assumed, with the
+field of view given (50 degrees by default): it is not estimated, because for a level camera
+and one person it cancels against the unknown distance in every cue (height in pixels, row of
+the feet, speed in the image); the fit's IoU over 35 to 65 degrees is flat within its own
+noise on the shared clips. The person's height in pixels gives their distance (for a body of
 the given height), the row of their feet the camera's height, and the drift of their pixels over
 the sequence the way they walk. The start pose is then fitted so that the rendered silhouette
 covers the person's (coordinate search on the intersection over union, proximal joints first).
