@@ -31,6 +31,21 @@ from .settings import SETTINGS_FILE, format_settings
 #: no frame under 0.6 remains; it costs about a third of the speed.
 REFINE = 2
 
+#: The person's height in pixels that init has the frames tracked at (``[track] work_size``):
+#: the silhouette is only as exact as its pixels. On the shared 720p walk (the person 400 px
+#: tall) tracking at 640 wide (200 px) gives mean IoU 0.777, at 960 0.785, at full size 0.811,
+#: at 6.8, 4.5 and 2.9 frames per second.
+PERSON_PX = 400
+
+
+def work_size(width: int, height: int, person_px: float) -> int:
+    """``[track] work_size`` (the longer side as tracked, 0 for full size) at which a person
+    ``person_px`` pixels tall in the (width, height) frames is ``PERSON_PX`` tall, if the
+    frames are large enough (within a tenth of their size, they are tracked as they are)."""
+    scale = PERSON_PX / max(person_px, 1.0)
+    return 0 if scale >= 0.9 else max(64, round(max(width, height) * scale))
+
+
 #: Joints searched in the fit, in order (the trunk and thighs first), with their steps (deg).
 FIT_JOINTS = (("root_pitch", 4.0), ("waist_flex", 4.0), ("left_hip_flex", 6.0),
               ("right_hip_flex", 6.0), ("left_knee", 8.0), ("right_knee", 8.0),
@@ -112,7 +127,7 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
                    "look_at": [0.0, 0.0, round(cam_height, 4)], "up": [0.0, 0.0, 1.0]},
         "body": {"model": "bundled", "height": float(height), "size": dims},
         "track": {"params": "full", "start": int(frame), "direction": "both", "silhouette": 1.0,
-                  "refine": REFINE},
+                  "refine": REFINE, "work_size": work_size(W, H, bottom - top)},
         "pose": {k: round(v, 3) for k, v in model.named(q, degrees=True).items()},
     }  # fmt: skip
     comments = {

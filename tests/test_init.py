@@ -7,6 +7,14 @@ from mjtrack.settings import tomllib
 from mjtrack.synth import synthesise
 
 
+def test_work_size_keeps_the_person_large_enough():
+    from mjtrack.init import PERSON_PX, work_size
+
+    assert work_size(640, 480, 200) == 0  # small: the frames as they are
+    assert work_size(1920, 1080, 2 * PERSON_PX) == 960  # large: halved
+    assert work_size(1280, 720, 1.05 * PERSON_PX) == 0  # nearly: as they are
+
+
 def test_init_finds_the_person_and_fits_the_start_pose(tmp_path, capsys):
     seq = synthesise(
         tmp_path / "seq", frames=40, camera="fixed", azimuth=0, distance=5, elevation=0
@@ -29,6 +37,7 @@ def test_init_finds_the_person_and_fits_the_start_pose(tmp_path, capsys):
         abs(np.hypot(person[0] - cam[0], person[1] - cam[1]) - true_distance) < 0.1 * true_distance
     )
     assert s["track"]["silhouette"] > 0 and s["track"]["refine"] == 2  # real-video options
+    assert s["track"]["work_size"] == 0  # a small person is tracked at the frames' own size
     assert list((seq).glob("init_*.png"))
     # The settings it wrote are a valid sequence to track.
     assert main(["run", str(seq), "-q", "--direction", "forward"]) == 0
