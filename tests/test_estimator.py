@@ -235,3 +235,34 @@ def test_silhouette_refinement_moves_a_misplaced_limb_back_onto_the_person(body_
     assert err["right_knee"] < before["right_knee"] - 2
     assert err["right_hip_flex"] < before["right_hip_flex"] - 2
     assert abs(refined[0] - truth[0]) < 0.02  # root_x, m
+
+
+def test_a_body_that_walks_backwards_is_turned_round(body_model):
+    """The model faces away from the way it has moved for half a second: it is turned to face
+    that way and re-fitted on the silhouette; one that faces the way it moves is left alone."""
+    import math
+
+    from mjtrack.maps import RaycastMaps
+
+    cam = Camera.look_at([0.0, -3.5, 1.0], [0, 0, 0.9], width=320, height=240, fovy=45)
+    stride = {"root_z": 0.9, "right_hip_flex": 25, "left_hip_flex": -15, "left_knee": 30}
+    truth = body_model.qpos_from_named(stride, degrees=True)
+    person = RaycastMaps(body_model)(body_model.kinematics(truth), cam).body >= 0
+    warnings = []
+    tracker = Tracker(body_model, resolve(body_model, "full"), masks=lambda frame: person,
+                      options=TrackOptions(silhouette=1.0), fps=30, warn=warnings.append)  # fmt: skip
+    adr = body_model.model.jnt_qposadr
+    yaw, x = adr[body_model.joint_id("root_yaw")], adr[body_model.joint_id("root_x")]
+    for facing, turned in ((0.0, False), (180.0, True)):
+        q = body_model.qpos_from_named({**stride, "root_yaw": facing}, degrees=True)
+        tracker._history = [q.copy() for _ in range(15)]
+        for i, h in enumerate(tracker._history):  # it came from the left at 1.2 m/s
+            h[x] = -1.2 * (15 - i) / 30
+        out = q
+        for _ in range(15):
+            out = tracker._face_travel(q, cam, 0)
+        off = (out[yaw] + math.pi) % (2 * math.pi) - math.pi
+        if turned:
+            assert abs(math.degrees(off)) < 20 and "turned round" in warnings[-1]
+        else:
+            assert np.array_equal(out, q) and not warnings
