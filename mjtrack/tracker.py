@@ -671,13 +671,13 @@ class Tracker:
         if self._off_heading < k:
             return q
         self._off_heading = 0
-        from .init import _fit, _scorer
+        from .init import fit_pose, overlap_scorer
 
         mask = self.masks(frame)
         turned = q.copy()
         turned[self._yaw] -= off
-        fitted, fit_iou = _fit(self.model, turned, camera, mask)
-        old_iou = _scorer(camera, mask)(self.model, q)[1]
+        fitted, fit_iou = fit_pose(self.model, turned, camera, mask)
+        old_iou = overlap_scorer(camera, mask)(self.model, q)[1]
         if fit_iou < old_iou - 0.05:
             return q
         self.warn(
