@@ -50,7 +50,8 @@ REFINE_STRIDE = 3
 #: A body that moves (faster than IN_PLACE_SPEED) while facing more than TURN_ANGLE (rad) away
 #: from where it goes, for TURN_TIME seconds, is re-fitted facing the way it goes
 #: (see Tracker._face_travel).
-TURN_ANGLE, TURN_TIME = math.radians(90.0), 0.5
+#: The re-fit is kept if its IoU is at most TURN_IOU_LOSS below the old pose's.
+TURN_ANGLE, TURN_TIME, TURN_IOU_LOSS = math.radians(90.0), 0.5, 0.05
 #: Distances from the person's pixels count up to this, pixels.
 REFINE_REACH = 100.0
 #: Name prefixes of the limbs' bodies.
@@ -648,7 +649,9 @@ class Tracker:
                         break
         return q
 
-    def _face_travel(self, q: np.ndarray, camera: Camera, frame: int) -> np.ndarray:
+    def _face_travel(
+        self, q: np.ndarray, camera: Camera, frame: int, *, forward: bool
+    ) -> np.ndarray:
         """Turn a body that walks backwards round, and re-fit it on the silhouette.
 
         A person in dark clothes shows little texture to turn the body by, and a profile
@@ -656,12 +659,16 @@ class Tracker:
         the model then walks backwards. People walk forwards: when the body has moved faster
         than IN_PLACE_SPEED over the last TURN_TIME seconds while facing more than TURN_ANGLE
         away from that way, its yaw is set to the travel direction and the pose re-fitted
-        with ``mjtrack init``'s silhouette fit (kept if its IoU is within 0.05 of the old).
+        with ``mjtrack init``'s silhouette fit (kept if its IoU is within TURN_IOU_LOSS of the
+        old). Tracked back in time (``forward`` false), the travel direction is the reverse of
+        the body's history.
         """
         k = max(2, int(round(TURN_TIME * self.fps)))
         if self._yaw is None or len(self._root_xy) < 2 or len(self._history) < k:
             return q
         d = q[self._root_xy] - self._history[-k][self._root_xy]
+        if not forward:  # tracked back in time, the body's history runs the other way
+            d = -d
         travel = math.atan2(d[1], d[0])
         off = (q[self._yaw] - travel + math.pi) % (2 * math.pi) - math.pi
         if np.hypot(*d) * self.fps / k < IN_PLACE_SPEED or abs(off) < TURN_ANGLE:
@@ -678,7 +685,7 @@ class Tracker:
         turned[self._yaw] -= off
         fitted, fit_iou = fit_pose(self.model, turned, camera, mask)
         old_iou = overlap_scorer(camera, mask)(self.model, q)[1]
-        if fit_iou < old_iou - 0.05:
+        if fit_iou < old_iou - TURN_IOU_LOSS:
             return q
         self.warn(
             f"frame {frame}: the body faced {math.degrees(off):+.0f} degrees from the way it "
@@ -1081,7 +1088,7 @@ class Tracker:
         if self._silhouettes and o.refine > 0:
             q_next = self._refine(q_next, cam1, f1)
         if self._silhouettes and o.face_travel:
-            q_next = self._face_travel(q_next, cam1, f1)
+            q_next = self._face_travel(q_next, cam1, f1, forward=f1 > frame)
         self._history.append(q_next.copy())
         if self._silhouettes:
             support = self._overlap(q_next, cam1, f1)

@@ -239,7 +239,8 @@ def test_silhouette_refinement_moves_a_misplaced_limb_back_onto_the_person(body_
 
 def test_a_body_that_walks_backwards_is_turned_round(body_model):
     """The model faces away from the way it has moved for half a second: it is turned to face
-    that way and re-fitted on the silhouette; one that faces the way it moves is left alone."""
+    that way and re-fitted on the silhouette; one that faces the way it moves is left alone,
+    and so is one tracked back in time (its history runs the other way)."""
     import math
 
     from mjtrack.maps import RaycastMaps
@@ -253,14 +254,14 @@ def test_a_body_that_walks_backwards_is_turned_round(body_model):
                       options=TrackOptions(silhouette=1.0), fps=30, warn=warnings.append)  # fmt: skip
     adr = body_model.model.jnt_qposadr
     yaw, x = adr[body_model.joint_id("root_yaw")], adr[body_model.joint_id("root_x")]
-    for facing, turned in ((0.0, False), (180.0, True)):
+    for facing, forward, turned in ((0.0, True, False), (180.0, False, False), (180.0, True, True)):
         q = body_model.qpos_from_named({**stride, "root_yaw": facing}, degrees=True)
         tracker._history = [q.copy() for _ in range(15)]
         for i, h in enumerate(tracker._history):  # it came from the left at 1.2 m/s
             h[x] = -1.2 * (15 - i) / 30
         out = q
         for _ in range(15):
-            out = tracker._face_travel(q, cam, 0)
+            out = tracker._face_travel(q, cam, 0, forward=forward)
         off = (out[yaw] + math.pi) % (2 * math.pi) - math.pi
         if turned:
             assert abs(math.degrees(off)) < 20 and "turned round" in warnings[-1]
