@@ -681,6 +681,8 @@ class Tracker:
         from .init import fit_pose, overlap_scorer
 
         mask = self.masks(frame)
+        if not mask.any():  # nobody in view to fit to
+            return q
         turned = q.copy()
         turned[self._yaw] -= off
         fitted, fit_iou = fit_pose(self.model, turned, camera, mask)

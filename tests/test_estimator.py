@@ -240,7 +240,8 @@ def test_silhouette_refinement_moves_a_misplaced_limb_back_onto_the_person(body_
 def test_a_body_that_walks_backwards_is_turned_round(body_model):
     """The model faces away from the way it has moved for half a second: it is turned to face
     that way and re-fitted on the silhouette; one that faces the way it moves is left alone,
-    and so is one tracked back in time (its history runs the other way)."""
+    and so is one tracked back in time (its history runs the other way), and one that nobody
+    in view shows."""
     import math
 
     from mjtrack.maps import RaycastMaps
@@ -267,3 +268,9 @@ def test_a_body_that_walks_backwards_is_turned_round(body_model):
             assert abs(math.degrees(off)) < 20 and "turned round" in warnings[-1]
         else:
             assert np.array_equal(out, q) and not warnings
+    # Nobody in view (the person has left): nothing to fit to, and nothing is turned.
+    warnings.clear()
+    tracker.masks = lambda frame: np.zeros_like(person)
+    for _ in range(15):
+        out = tracker._face_travel(q, cam, 0, forward=True)
+    assert np.array_equal(out, q) and not warnings
