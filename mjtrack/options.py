@@ -107,9 +107,6 @@ class TrackOptions:
         :meth:`Tracker._refine`); 0 for none. ``mjtrack init`` writes 2 for real video, where
         the model and the person differ in shape; the default is 0, because on synthetic
         frames (the model's own shape) it buys a little overlap for a little 3-D accuracy.
-    face_travel : bool
-        With silhouette rows on: turn a body that walks backwards round to face the way it
-        moves, and re-fit it (see :meth:`Tracker._face_travel`).
     occlusion_margin : int
         Limb pixels within this many map grid steps of a part in front of them are not
         sampled: they mix with the occluder as soon as the model is a little off, and dragged
@@ -166,7 +163,6 @@ class TrackOptions:
     contour: float = 0.3
     occlusion_margin: int = 2
     refine: int = 0
-    face_travel: bool = True
     anchor_samples: int = 1000
     anchor_depth_tol: float = 0.02
     seed_step: float = 0.06

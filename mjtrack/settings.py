@@ -142,7 +142,6 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "contour": _number(0, 1e3),
         "occlusion_margin": _integer(0, 32),
         "refine": _integer(0, 2),
-        "face_travel": _boolean,
         "anchor_samples": _integer(0, 1_000_000),
         "anchor_depth_tol": _number(0, 1, lo_open=True),
         "seed_step": _number(0, 1, lo_open=True),

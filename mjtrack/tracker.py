@@ -40,18 +40,13 @@ from .solve import (
     robust_scale,
     solve_step,
 )
-from .symmetry import IN_PLACE_SPEED, gait_period, in_place, joint_pairs, shifted
+from .symmetry import gait_period, in_place, joint_pairs, shifted
 
 #: Joints (by name ending) with a prior toward the neutral pose (see Tracker._pose_priors):
 #: rotations a side view sees mostly in depth, and the ankle, whose foot shows few pixels.
 WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle")
 #: Grid step (pixels) of the silhouette refinement's overlap score.
 REFINE_STRIDE = 3
-#: A body that moves (faster than IN_PLACE_SPEED) while facing more than TURN_ANGLE (rad) away
-#: from where it goes, for TURN_TIME seconds, is re-fitted facing the way it goes
-#: (see Tracker._face_travel).
-#: The re-fit is kept if its IoU is at most TURN_IOU_LOSS below the old pose's.
-TURN_ANGLE, TURN_TIME, TURN_IOU_LOSS = math.radians(90.0), 0.5, 0.05
 #: Distances from the person's pixels count up to this, pixels.
 REFINE_REACH = 100.0
 #: Name prefixes of the limbs' bodies.
@@ -268,16 +263,12 @@ class Tracker:
         # The limbs (by the model's <side>_<segment> names): the parts a limb in front of them
         # can drag (see TrackOptions.occlusion_margin).
         self._limbs = [b for b, n in enumerate(model.body_names) if n.startswith(LIMB_SIDES)]
-        self._yaw = (
-            int(m.jnt_qposadr[model.joint_id("root_yaw")]) if "root_yaw" in params.names else None
-        )
         self.begin()
         self._warned_cond = False
 
     def begin(self, image=None, q=None, camera=None) -> None:
         """Start a run: forget the last run's history; remember the start frame's appearance."""
         self._ref = None
-        self._off_heading = 0  # frames in a row facing away from the travel direction
         self._residual_level: list[float] = []
         self._history: list[np.ndarray] = []
         self.lost = False
@@ -648,52 +639,6 @@ class Tracker:
                         q, best = trial, s
                         break
         return q
-
-    def _face_travel(
-        self, q: np.ndarray, camera: Camera, frame: int, *, forward: bool
-    ) -> np.ndarray:
-        """Turn a body that walks backwards round, and re-fit it on the silhouette.
-
-        A person in dark clothes shows little texture to turn the body by, and a profile
-        silhouette looks much the same from the front and the back, so a turn can be missed:
-        the model then walks backwards. People walk forwards: when the body has moved faster
-        than IN_PLACE_SPEED over the last TURN_TIME seconds while facing more than TURN_ANGLE
-        away from that way, its yaw is set to the travel direction and the pose re-fitted
-        with ``mjtrack init``'s silhouette fit (kept if its IoU is within TURN_IOU_LOSS of the
-        old). Tracked back in time (``forward`` false), the travel direction is the reverse of
-        the body's history.
-        """
-        k = max(2, int(round(TURN_TIME * self.fps)))
-        if self._yaw is None or len(self._root_xy) < 2 or len(self._history) < k:
-            return q
-        d = q[self._root_xy] - self._history[-k][self._root_xy]
-        if not forward:  # tracked back in time, the body's history runs the other way
-            d = -d
-        travel = math.atan2(d[1], d[0])
-        off = (q[self._yaw] - travel + math.pi) % (2 * math.pi) - math.pi
-        if np.hypot(*d) * self.fps / k < IN_PLACE_SPEED or abs(off) < TURN_ANGLE:
-            self._off_heading = 0
-            return q
-        self._off_heading += 1
-        if self._off_heading < k:
-            return q
-        self._off_heading = 0
-        from .init import fit_pose, overlap_scorer
-
-        mask = self.masks(frame)
-        if not mask.any():  # nobody in view to fit to
-            return q
-        turned = q.copy()
-        turned[self._yaw] -= off
-        fitted, fit_iou = fit_pose(self.model, turned, camera, mask)
-        old_iou = overlap_scorer(camera, mask)(self.model, q)[1]
-        if fit_iou < old_iou - TURN_IOU_LOSS:
-            return q
-        self.warn(
-            f"frame {frame}: the body faced {math.degrees(off):+.0f} degrees from the way it "
-            f"moves; turned round and re-fitted (IoU {old_iou:.2f} -> {fit_iou:.2f})"
-        )
-        return fitted
 
     def _silhouette_score(self, camera: Camera, frame: int):
         """score(q): IoU of the model's silhouette with the person's pixels (on a grid of
@@ -1089,8 +1034,6 @@ class Tracker:
             vel = np.linalg.lstsq(basis, dq, rcond=None)[0]
         if self._silhouettes and o.refine > 0:
             q_next = self._refine(q_next, cam1, f1)
-        if self._silhouettes and o.face_travel:
-            q_next = self._face_travel(q_next, cam1, f1, forward=f1 > frame)
         self._history.append(q_next.copy())
         if self._silhouettes:
             support = self._overlap(q_next, cam1, f1)
