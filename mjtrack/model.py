@@ -188,6 +188,18 @@ class BodyModel:
                     bad.append(name)
         return bad
 
+    def range_excess(self, qpos: np.ndarray) -> float:
+        """How far (rad or m) ``qpos`` goes past its limited hinge and slide joints' ranges at
+        most; 0 inside them."""
+        m = self.model
+        worst = 0.0
+        for j in np.flatnonzero(m.jnt_limited):
+            if m.jnt_type[j] in (SLIDE, HINGE):
+                lo, hi = m.jnt_range[j]
+                v = float(qpos[m.jnt_qposadr[j]])
+                worst = max(worst, lo - v, v - hi)
+        return worst
+
     def clip_to_range(self, qpos: np.ndarray) -> bool:
         """Clip limited hinge and slide joints of ``qpos`` in place; True if any was clipped."""
         m = self.model

@@ -56,6 +56,9 @@ class TrackOptions:
         A residual this many times its running level counts as a jump.
     residual_floor : float
         The running level is at least this, grey levels (a still scene has zero residual).
+    range_slack : float
+        A frame is degraded when its step would take a joint more than this (rad or m) past
+        its range (it is clipped to the range either way).
     degraded_support, lost_support, lost_frames : float, float, int
         A frame whose support (FrameLog.support) is below ``degraded_support`` is degraded;
         below ``lost_support`` for ``lost_frames`` frames in a row, tracking is lost.
@@ -141,6 +144,7 @@ class TrackOptions:
     proximal_first: str = "auto"
     jump: float = 2.5
     residual_floor: float = 2.0
+    range_slack: float = 0.1
     degraded_support: float = 0.5
     lost_support: float = 0.3
     lost_frames: int = 3

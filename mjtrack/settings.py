@@ -119,6 +119,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "proximal_first": _choice("auto", "always", "never"),
         "jump": _number(1, 1e6),
         "residual_floor": _number(0, 255),
+        "range_slack": _number(0, 10),
         "degraded_support": _number(0, 1),
         "lost_support": _number(0, 1),
         "lost_frames": _integer(1, 1000),

@@ -364,9 +364,11 @@ class Tracker:
         inter, union, _ = _grid_overlap(maps, self.masks(frame))
         return inter / union if union > 0 else 0.0
 
-    def _status(self, residual, level, support, clipped, q_next) -> str:
+    def _status(self, residual, level, support, pushed, q_next) -> str:
         """ok, degraded or lost, from the residual against its running level, the support and
-        joint-range hits; once lost, a run stays lost. (The condition number of the image rows
+        whether the step pushed a joint past its range by more than ``range_slack`` (a
+        straight knee resting at its limit is no sign of trouble); once lost, a run stays
+        lost. (The condition number of the image rows
         alone is logged and warned about, not counted: the priors hold what it leaves open.)"""
         o = self.options
         if self.lost or not math.isfinite(residual) or not np.all(np.isfinite(q_next)):
@@ -380,7 +382,7 @@ class Tracker:
             return "degraded"
         self._low_support = 0
         jumped = level is not None and residual > o.jump * level
-        if jumped or support < o.degraded_support or clipped:
+        if jumped or support < o.degraded_support or pushed:
             return "degraded"
         # Only frames that are fine feed the running levels.
         self._residual_level.append(residual)
@@ -1027,6 +1029,7 @@ class Tracker:
         # 5. integrate
         q_next = q_t.copy()
         mujoco.mj_integratePos(self.model.model, q_next, basis @ vel, 1.0)
+        pushed = self.model.range_excess(q_next) > o.range_slack
         clipped = self.model.clip_to_range(q_next)
         if clipped:  # the velocity that was really applied
             dq = np.empty(self.model.nv)
@@ -1039,7 +1042,7 @@ class Tracker:
             support = self._overlap(q_next, cam1, f1)
         else:
             support = self._support(prob, cur)
-        status = self._status(residual, level, support, clipped, q_next)
+        status = self._status(residual, level, support, pushed, q_next)
         t4 = time.perf_counter()
         stages["integrate"] = t4 - t3
         log = FrameLog(

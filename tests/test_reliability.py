@@ -331,3 +331,19 @@ def test_fuzz_settings_and_frames_work_or_fail_in_one_line(synth_seq, tmp_path_f
         assert not (seq / "r.npz").exists()
     else:
         assert np.isfinite(load_npz(seq / "r.npz", "result")["qpos"]).all()
+
+
+def test_a_joint_resting_at_its_limit_is_not_a_degraded_frame(body_model):
+    """Only a step that pushes a joint well past its range degrades the frame."""
+    from mjtrack.params import resolve
+    from mjtrack.tracker import Tracker
+
+    tracker = Tracker(body_model, resolve(body_model, "full"))
+    q = body_model.qpos_from_named({"root_z": 0.9}, degrees=True)
+    knee = body_model.model.jnt_qposadr[body_model.joint_id("left_knee")]
+    lo = body_model.model.jnt_range[body_model.joint_id("left_knee"), 0]
+    for past, status in ((0.01, "ok"), (0.3, "degraded")):
+        q[knee] = lo - past
+        assert body_model.range_excess(q) == pytest.approx(past)
+        pushed = body_model.range_excess(q) > tracker.options.range_slack
+        assert tracker._status(1.0, None, 1.0, pushed, q) == status
