@@ -117,9 +117,9 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
     model = BodyModel.from_size(size)
     names = {"root_x": x, "root_y": 0.0, "root_z": size.hip_height, "root_yaw": math.degrees(yaw)}
     q = model.qpos_from_named(names, degrees=True)
-    q, score = fit_pose(model, q, camera, mask)
+    q, score = _fit(model, q, camera, mask)
     dims, model, q = _fit_size(height, q, camera, mask)
-    q, score = fit_pose(model, q, camera, mask)
+    q, score = _fit(model, q, camera, mask)
     settings = {
         "sequence": {"frames": frames_entry, "fps": float(fps or getattr(source, "fps", None) or 30.0)},
         "camera": {"width": W, "height": H, "fovy": float(fovy),
@@ -172,7 +172,7 @@ def _fit_size(height: float, q: np.ndarray, camera: Camera, mask):
     ``q`` is the pose fitted on the average body. Returns the [body.size] overrides (m), the
     model and the pose on it.
     """
-    score = overlap_scorer(camera, mask)
+    score = _scorer(camera, mask)
     base = BodySize.from_height(height)
     factors = dict.fromkeys(SIZE_FACTORS, 1.0)
 
@@ -201,8 +201,8 @@ def _fit_size(height: float, q: np.ndarray, camera: Camera, mask):
     return best_fit
 
 
-def overlap_scorer(camera: Camera, mask: np.ndarray):
-    """The fit's score of a model and pose: (IoU less a chamfer term, IoU); see fit_pose."""
+def _scorer(camera: Camera, mask: np.ndarray):
+    """The fit's score of a model and pose: (IoU less a chamfer term, IoU); see _fit."""
     import cv2
 
     to_mask = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 3)
@@ -224,14 +224,14 @@ def overlap_scorer(camera: Camera, mask: np.ndarray):
     return overlap
 
 
-def fit_pose(model: BodyModel, q: np.ndarray, camera: Camera, mask: np.ndarray):
+def _fit(model: BodyModel, q: np.ndarray, camera: Camera, mask: np.ndarray):
     """Coordinate search of the pose (root position and the main joints) on silhouette overlap.
 
     The score is the IoU less a chamfer term (the mean distance, pixels, from the person's
     pixels to the model's and back), which still tells a limb where to go when it does not
     overlap its image at all.
     """
-    scorer = overlap_scorer(camera, mask)
+    scorer = _scorer(camera, mask)
 
     def overlap(qq):
         return scorer(model, qq)
