@@ -30,6 +30,10 @@ from .settings import SETTINGS_FILE, format_settings
 #: on the shared clips it lifts the mean IoU 0.73 -> 0.78 (walk) and 0.67 -> 0.70 (run), and
 #: no frame under 0.6 remains; it costs about a third of the speed.
 REFINE = 2
+#: Weight of the heading prior that init writes for real video (TrackOptions.heading): the
+#: shared walk's model faced 45 to 60 degrees too far toward the camera without it (the
+#: person faces left throughout), 8 to 12 with it, for a mean IoU about 0.01 lower.
+HEADING = 4.0
 
 #: The person's height in pixels that init has the frames tracked at (``[track] work_size``):
 #: the silhouette is only as exact as its pixels. On the shared 720p walk (the person 400 px
@@ -127,7 +131,8 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
                    "look_at": [0.0, 0.0, round(cam_height, 4)], "up": [0.0, 0.0, 1.0]},
         "body": {"model": "bundled", "height": float(height), "size": dims},
         "track": {"params": "full", "start": int(frame), "direction": "both", "silhouette": 1.0,
-                  "refine": REFINE, "work_size": work_size(W, H, bottom - top)},
+                  "refine": REFINE, "heading": HEADING,
+                  "work_size": work_size(W, H, bottom - top)},
         "pose": {k: round(v, 3) for k, v in model.named(q, degrees=True).items()},
     }  # fmt: skip
     comments = {

@@ -86,6 +86,10 @@ class TrackOptions:
         sides alike, as in standing up), "auto" (copy when the body stays in place, see
         :func:`mjtrack.symmetry.in_place`; else half-period once the motion shows a period,
         nothing before) or "none".
+    heading, heading_sigma : float
+        The prior that turns the body to face along the way it has moved over the last half
+        second, forwards or backwards (lambda in grey levels, sigma in rad; see
+        :meth:`Tracker._pose_priors`); 0 for none. ``mjtrack init`` writes 4 for real video.
     hold_hidden : bool
         A part more than half hidden has its predicted velocity damped toward zero (fully when
         it is wholly hidden): what the camera does not see keeps its pose.
@@ -158,6 +162,8 @@ class TrackOptions:
     symmetry: float = 2.0
     mirror: str = "auto"
     hold_hidden: bool = False
+    heading: float = 0.0
+    heading_sigma: float = 0.3
     symmetry_sigma: float = 0.1
     anchor: float = 0.5
     silhouette: float = 0.0

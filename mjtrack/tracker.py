@@ -40,10 +40,12 @@ from .solve import (
     robust_scale,
     solve_step,
 )
-from .symmetry import gait_period, in_place, joint_pairs, shifted
+from .symmetry import IN_PLACE_SPEED, gait_period, in_place, joint_pairs, shifted
 
 #: Joints (by name ending) with a prior toward the neutral pose (see Tracker._pose_priors):
 #: rotations a side view sees mostly in depth, and the ankle, whose foot shows few pixels.
+#: The travel direction of the heading prior is the root's over this many seconds.
+TRAVEL_TIME = 0.5
 WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle")
 #: Grid step (pixels) of the silhouette refinement's overlap score.
 REFINE_STRIDE = 3
@@ -260,6 +262,9 @@ class Tracker:
             for n in ("root_x", "root_y")
             if n in model.joint_names
         ]
+        self._yaw_dof = (
+            int(m.jnt_dofadr[model.joint_id("root_yaw")]) if "root_yaw" in params.names else None
+        )
         # The limbs (by the model's <side>_<segment> names): the parts a limb in front of them
         # can drag (see TrackOptions.occlusion_margin).
         self._limbs = [b for b, n in enumerate(model.body_names) if n.startswith(LIMB_SIDES)]
@@ -424,7 +429,11 @@ class Tracker:
         - limbs of the far side that the camera does not see toward the near side's mirror
           image (the paper's Section 6.4): half a gait period earlier when the near side moves
           periodically ("half-period"), at the same time ("copy"); weighted by how hidden the
-          far limb is.
+          far limb is;
+        - with ``heading``, the yaw toward the way the body has gone, forwards or backwards
+          (whichever is nearer): people walk and run along their sagittal plane, not across
+          it. For a person in profile the image barely tells a profile from a three-quarter
+          view (the shared walk's model drifted 45 to 60 degrees toward the camera without it).
         """
         o = self.options
         nv = self.model.nv
@@ -435,6 +444,13 @@ class Tracker:
                 rows.append(dof)
                 b.append(0.0 if centre is None else float(centre[self._dof_qadr[dof]]))
                 c.append((o.pose_prior / sigma) ** 2)
+        axis = self._travel_axis() if o.heading > 0 else None
+        if axis is not None:
+            # The body faces along the way it goes (forwards or backwards), not across it.
+            yaw = float(q_t[self._dof_qadr[self._yaw_dof]])
+            rows.append(self._yaw_dof)
+            b.append(yaw + (axis - yaw + math.pi / 2) % math.pi - math.pi / 2)
+            c.append((o.heading / o.heading_sigma) ** 2)
         L_extra = []
         mode, period = self._mirror_mode()
         if o.symmetry > 0 and mode != "off":
@@ -458,6 +474,18 @@ class Tracker:
             L = np.vstack([L, np.array(L_extra)])
         q_dof = np.where(self._dof_qadr >= 0, q_t[np.maximum(self._dof_qadr, 0)], 0.0)
         return L, np.array(b), np.array(c), q_dof, mode
+
+    def _travel_axis(self) -> float | None:
+        """The direction (rad, world yaw; modulo pi is what counts) the root has moved along
+        over the last TRAVEL_TIME seconds; None when it moved slower than IN_PLACE_SPEED (a
+        stop, a reversal), or when the yaw is not tracked."""
+        k = max(2, int(round(TRAVEL_TIME * self.fps)))
+        if self._yaw_dof is None or len(self._root_xy) < 2 or len(self._history) <= k:
+            return None
+        d = self._history[-1][self._root_xy] - self._history[-1 - k][self._root_xy]
+        if np.hypot(*d) * self.fps / k < IN_PLACE_SPEED:
+            return None
+        return math.atan2(d[1], d[0])
 
     def _limb_radius(self) -> float:
         """Median capsule radius of the tracked bodies' geoms, m (for the smoothing scale)."""

@@ -1,5 +1,7 @@
 """The estimator on two frames: a known motion is recovered, each part of Sections 2 to 5."""
 
+import math
+
 import mujoco
 import numpy as np
 import pytest
@@ -235,3 +237,32 @@ def test_silhouette_refinement_moves_a_misplaced_limb_back_onto_the_person(body_
     assert err["right_knee"] < before["right_knee"] - 2
     assert err["right_hip_flex"] < before["right_hip_flex"] - 2
     assert abs(refined[0] - truth[0]) < 0.02  # root_x, m
+
+
+@pytest.mark.parametrize(("yaw", "target"), [(150.0, 180.0), (30.0, 0.0), (-100.0, -180.0)])
+def test_the_heading_prior_turns_the_body_along_the_way_it_goes(body_model, yaw, target):
+    """A body that has moved along +x at 1.2 m/s is pulled to face +x or -x, whichever is
+    nearer (people walk forwards, and sometimes backwards, but not sideways); once it stops,
+    there is no way to face; with the option off there is no pull at all."""
+    m = body_model.model
+    x = m.jnt_qposadr[body_model.joint_id("root_x")]
+    dof = m.jnt_dofadr[body_model.joint_id("root_yaw")]
+    q = body_model.qpos_from_named({"root_z": 0.9, "root_yaw": yaw}, degrees=True)
+
+    def yaw_targets(tracker):
+        L, b, _, _, _ = tracker._pose_priors(tracker._history[-1], np.zeros(m.nbody))
+        return [math.degrees(t) for row, t in zip(L, b, strict=True) if row[dof] == 1.0]
+
+    for heading in (4.0, 0.0):
+        tracker = Tracker(body_model, resolve(body_model, "full"), fps=30,
+                          options=TrackOptions(heading=heading))  # fmt: skip
+        for i in range(20):  # 0.67 s along +x
+            tracker._history.append(q.copy())
+            tracker._history[-1][x] = 1.2 * i / 30
+        moving = yaw_targets(tracker)
+        tracker._history += [tracker._history[-1].copy() for _ in range(20)]  # then it stops
+        stopped = yaw_targets(tracker)
+        if heading:
+            assert moving == pytest.approx([target]) and stopped == []
+        else:
+            assert moving == stopped == []

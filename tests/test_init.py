@@ -37,6 +37,7 @@ def test_init_finds_the_person_and_fits_the_start_pose(tmp_path, capsys):
         abs(np.hypot(person[0] - cam[0], person[1] - cam[1]) - true_distance) < 0.1 * true_distance
     )
     assert s["track"]["silhouette"] > 0 and s["track"]["refine"] == 2  # real-video options
+    assert s["track"]["heading"] > 0
     assert s["track"]["work_size"] == 0  # a small person is tracked at the frames' own size
     assert list((seq).glob("init_*.png"))
     # The settings it wrote are a valid sequence to track.
