@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -176,42 +177,33 @@ class BodyModel:
                 out[name] = v
         return out
 
+    @functools.cached_property
+    def _ranges(self):
+        """(joint ids, qpos addresses, lows, highs) of the limited hinge and slide joints."""
+        m = self.model
+        j = np.flatnonzero(m.jnt_limited.astype(bool) & np.isin(m.jnt_type, (SLIDE, HINGE)))
+        return j, m.jnt_qposadr[j], m.jnt_range[j, 0], m.jnt_range[j, 1]
+
     def out_of_range(self, qpos: np.ndarray, *, tol: float = 1e-9) -> list[str]:
         """Names of limited joints whose value in ``qpos`` lies outside their range."""
-        m = self.model
-        bad = []
-        for j, name in enumerate(self.joint_names):
-            if m.jnt_limited[j] and m.jnt_type[j] in (SLIDE, HINGE):
-                v = qpos[m.jnt_qposadr[j]]
-                lo, hi = m.jnt_range[j]
-                if not (lo - tol <= v <= hi + tol):
-                    bad.append(name)
-        return bad
+        j, adr, lo, hi = self._ranges
+        v = np.asarray(qpos)[adr]
+        return [self.joint_names[i] for i in j[(v < lo - tol) | (v > hi + tol)]]
 
     def range_excess(self, qpos: np.ndarray) -> float:
         """How far (rad or m) ``qpos`` goes past its limited hinge and slide joints' ranges at
         most; 0 inside them."""
-        m = self.model
-        worst = 0.0
-        for j in np.flatnonzero(m.jnt_limited):
-            if m.jnt_type[j] in (SLIDE, HINGE):
-                lo, hi = m.jnt_range[j]
-                v = float(qpos[m.jnt_qposadr[j]])
-                worst = max(worst, lo - v, v - hi)
-        return worst
+        _, adr, lo, hi = self._ranges
+        v = np.asarray(qpos)[adr]
+        return float(max(0.0, np.max(lo - v, initial=0.0), np.max(v - hi, initial=0.0)))
 
     def clip_to_range(self, qpos: np.ndarray) -> bool:
         """Clip limited hinge and slide joints of ``qpos`` in place; True if any was clipped."""
-        m = self.model
-        hit = False
-        for j in np.flatnonzero(m.jnt_limited):
-            if m.jnt_type[j] in (SLIDE, HINGE):
-                a = m.jnt_qposadr[j]
-                lo, hi = m.jnt_range[j]
-                v = qpos[a]
-                if v < lo or v > hi:
-                    qpos[a] = min(max(v, lo), hi)
-                    hit = True
+        _, adr, lo, hi = self._ranges
+        v = qpos[adr]
+        hit = bool(np.any((v < lo) | (v > hi)))
+        if hit:
+            qpos[adr] = np.minimum(np.maximum(v, lo), hi)
         return hit
 
     def kinematics(self, qpos: np.ndarray, data: mujoco.MjData | None = None) -> mujoco.MjData:
