@@ -44,9 +44,9 @@ from .symmetry import IN_PLACE_SPEED, gait_period, in_place, joint_pairs, shifte
 
 #: Joints (by name ending) with a prior toward the neutral pose (see Tracker._pose_priors):
 #: rotations a side view sees mostly in depth, and the ankle, whose foot shows few pixels.
+WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle")
 #: The travel direction of the heading prior is the root's over this many seconds.
 TRAVEL_TIME = 0.5
-WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle")
 #: Grid step (pixels) of the silhouette refinement's overlap score.
 REFINE_STRIDE = 3
 #: Distances from the person's pixels count up to this, pixels.

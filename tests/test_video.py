@@ -30,7 +30,7 @@ def test_the_shared_walk_faces_the_way_the_person_does(tmp_path):
     r = res.arrays
     model = model_of(r)
     yaw = np.degrees(r["qpos"][:, model.model.jnt_qposadr[model.joint_id("root_yaw")]])
-    off = np.abs((yaw - 180 + 180) % 360 - 180)
+    off = np.abs(yaw % 360 - 180)  # degrees from facing -x (left in the image)
     assert np.median(off) < 20 and off.max() < 45
     assert np.mean(r["support"][1:]) > 0.7  # the silhouette IoU the tracker logs
     assert not np.any(r["status"] == "lost")
