@@ -138,6 +138,27 @@ class RaycastMaps:
         return Maps(body, depth)
 
 
+def surface_normals(model: BodyModel, data: mujoco.MjData, camera: Camera,
+                    points: np.ndarray) -> np.ndarray:  # fmt: skip
+    """Unit normals (N, 3) of the model's surface where the camera sees world ``points``
+    (N, 3), m: one ``mj_multiRay`` from the camera toward them; NaN where a ray misses."""
+    n = len(points)
+    vec = np.ascontiguousarray(np.asarray(points, float) - camera.position).ravel()
+    geomid = np.empty(n, np.int32)
+    dist = np.empty(n)
+    normal = np.empty(3 * n)
+    group = np.zeros(6, np.uint8)
+    group[BODY_GROUP] = 1
+    if not (model.model.geom_group == BODY_GROUP).any():
+        group = None
+    mujoco.mj_multiRay(
+        model.model, data, camera.position, vec, group, 1, -1, geomid, dist, normal, n, 1e6
+    )
+    out = normal.reshape(n, 3)
+    out[geomid < 0] = np.nan
+    return out
+
+
 class RenderMaps:
     """Region and depth maps from one offscreen render pass (needs OpenGL, e.g. MUJOCO_GL=egl).
 

@@ -122,6 +122,9 @@ class TrackOptions:
         Anchor rows per frame (at most).
     anchor_depth_tol : float
         An anchor point counts as seen when its depth is within this of the depth map, m.
+    anchor_squeeze : float
+        ... and, on the trunk, while the camera sees its surface no more than this fraction
+        more or less foreshortened than in the start frame (a turned face looks different).
     seed_step, seed_range : float, int
         The grid tried for each distal link's velocity when the start is poor: ``seed_range``
         steps of ``seed_step`` rad per frame either side of the estimate.
@@ -175,6 +178,7 @@ class TrackOptions:
     refine: int = 0
     anchor_samples: int = 1000
     anchor_depth_tol: float = 0.02
+    anchor_squeeze: float = 0.2
     seed_step: float = 0.06
     seed_range: int = 8
     seed: int = 0

@@ -72,17 +72,34 @@ class ParamSet:
     def __len__(self) -> int:
         return len(self.names)
 
-    def basis(self, model: BodyModel, qpos: np.ndarray) -> np.ndarray:
-        """The (nv, k) matrix P with dof velocity = P @ parameter velocity, at ``qpos``."""
+    def basis(self, model: BodyModel, qpos: np.ndarray, *, turn: float = 0.0) -> np.ndarray:
+        """The (nv, k) matrix P with dof velocity = P @ parameter velocity, at ``qpos``.
+
+        ``turn`` (rad) is added to the heading along which ``root_forward`` points.
+        """
         P = np.zeros((model.nv, len(self.names)))
         for i, dof in enumerate(self._dofs):
             if dof >= 0:
                 P[dof, i] = 1.0
             else:
-                yaw = _root_value(model, qpos, "root_yaw")
+                yaw = _root_value(model, qpos, "root_yaw") + turn
                 P[_root_dof(model, "root_x"), i] = math.cos(yaw)
                 P[_root_dof(model, "root_y"), i] = math.sin(yaw)
         return P
+
+    def step(self, model: BodyModel, qpos: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """The (nv,) dof displacement of one frame at parameter velocity ``vel`` from ``qpos``.
+
+        ``root_forward`` moves along the heading halfway through the step's turn (the midpoint
+        rule), not the start's: a walker turning 4 degrees a frame otherwise slips sideways
+        by half of that each frame, which no parameter of the paper's corner profile can undo.
+        """
+        dq = self.basis(model, qpos) @ vel
+        if -1 in self._dofs:
+            turn = float(dq[_root_dof(model, "root_yaw")])
+            if turn:
+                dq = self.basis(model, qpos, turn=0.5 * turn) @ vel
+        return dq
 
 
 def _root_dof(model: BodyModel, name: str) -> int:

@@ -197,7 +197,7 @@ def result_arrays(seq: Sequence, tr: Track, pset: ParamSet, settings: dict) -> d
     cams = [seq.camera_at(int(f)) for f in tr.frames]
     qvel = np.zeros((T, model.nv))
     for i in range(T):
-        qvel[i] = pset.basis(model, tr.qpos[i]) @ tr.vel[i] * seq.fps
+        qvel[i] = pset.step(model, tr.qpos[i], tr.vel[i]) * seq.fps
     logs = tr.logs
     return {
         "schema": np.int64(SCHEMA_VERSION),

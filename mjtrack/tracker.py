@@ -29,7 +29,7 @@ import numpy as np
 from .camera import Camera
 from .images import bilinear, smoothed_stack
 from .jacobian import brightness_rows, group_rows, point_jacobians
-from .maps import RaycastMaps, near_occluder, projected_areas
+from .maps import RaycastMaps, near_occluder, projected_areas, surface_normals
 from .model import HINGE, SLIDE, BodyModel
 from .options import STAGES, FrameLog, TrackOptions
 from .params import ParamSet
@@ -268,6 +268,8 @@ class Tracker:
         # The limbs (by the model's <side>_<segment> names): the parts a limb in front of them
         # can drag (see TrackOptions.occlusion_margin).
         self._limbs = [b for b, n in enumerate(model.body_names) if n.startswith(LIMB_SIDES)]
+        self._is_trunk = np.ones(m.nbody, bool)
+        self._is_trunk[[0, *self._limbs]] = False
         self.begin()
         self._warned_cond = False
 
@@ -602,7 +604,7 @@ class Tracker:
         """The person's pixels are known and their rows asked for."""
         return self.masks is not None and self.options.silhouette > 0
 
-    def _silhouette_rows(self, samples, maps, d, cameras, q_t, basis, r, sigmas, frames, key):
+    def _silhouette_rows(self, samples, maps, d, cameras, q_t, r, sigmas, frames, key):
         """Outline and contour rows for frames (t, t+1), the smoothed distance fields they
         sample, and each row's weight for being on the person (brightness rows off the person
         count ``off_person``; the new rows are appended with weight 1).
@@ -623,7 +625,7 @@ class Tracker:
             return _Samples.empty(), [None] * len(sigmas), on_person
         field = self._distance_field(key, f1)
         stacks = [self._stack(("sil", key), field, s) for s in sigmas]
-        _, predicted = self._warp(q_t, basis, r, outline)
+        _, predicted = self._warp(q_t, r, outline)
         contour = self._contour(outline, cam1.project(predicted), self.masks(f1), frame)
         # Rows on the tracked bodies only: an untracked limb cannot follow its outline.
         mine = np.flatnonzero(np.isin(outline.bodies, self.params.bodies))
@@ -702,7 +704,9 @@ class Tracker:
 
         Each frame then also compares the next image with the start frame's brightness of the
         surface points it sees, which ties the model back to the image in absolute terms so that
-        frame-to-frame errors do not accumulate (the drift of the paper's Section 7).
+        frame-to-frame errors do not accumulate (the drift of the paper's Section 7). A point
+        counts only while the camera sees it about as obliquely as it did then (see
+        :meth:`_visible_anchors`).
         """
         if self.options.anchor <= 0:
             self._ref = None
@@ -712,6 +716,12 @@ class Tracker:
         ref.kind[:] = 1
         ref.groups = ref.bodies + 1_000_000  # anchor rows are equalised apart from frame rows
         self._ref = ref
+        # Each point's surface normal in its body frame, and how obliquely the camera saw it.
+        xmat = d.xmat[ref.bodies].reshape(-1, 3, 3)
+        world = d.xpos[ref.bodies] + np.einsum("nij,nj->ni", xmat, ref.local)
+        normal = surface_normals(self.model, d, camera, world)
+        self._ref_normal = np.einsum("nji,nj->ni", xmat, np.nan_to_num(normal))
+        self._ref_facing = _facing(world, normal, camera)
         self._ref_image = image
         for ck in [k for k in self._stack_cache if k[0] == "ref"]:
             del self._stack_cache[ck]
@@ -729,6 +739,18 @@ class Tracker:
         seen_body, seen_depth = maps.lookup(uv)
         ok &= seen_body == ref.bodies
         ok &= np.abs(seen_depth - z) < self.options.anchor_depth_tol
+        # On the trunk, seen about as obliquely as in the start frame: a face of the trunk
+        # turned toward or away from the camera since shows its print stretched or squeezed
+        # (and differently lit), and pulls against the turn (the corner walk's lagged by 7
+        # degrees). The limbs keep theirs: a limb's obliquity comes from its estimated pose, so
+        # a misplaced limb would lose the very anchors that bring it back.
+        normal = np.einsum("nij,nj->ni", xmat, self._ref_normal)
+        facing = _facing(world, normal, camera)
+        ratio = np.maximum(facing, 1e-6) / np.maximum(self._ref_facing, 1e-6)
+        turned = (facing <= FACING_MIN) | (
+            np.abs(np.log(ratio)) >= np.log1p(self.options.anchor_squeeze)
+        )
+        ok &= ~(turned & self._is_trunk[ref.bodies])
         idx = np.flatnonzero(ok)
         n = self.options.anchor_samples
         if len(idx) > n:
@@ -762,10 +784,10 @@ class Tracker:
             del self._stack_cache[ck]
 
     # ------------------------------------------------------------------ stage 4: solve
-    def _warp(self, q_t: np.ndarray, basis: np.ndarray, vel: np.ndarray, samples: _Samples):
+    def _warp(self, q_t: np.ndarray, vel: np.ndarray, samples: _Samples):
         """Pose q_t moved by parameter velocity ``vel``; world points of the samples there."""
         q = q_t.copy()
-        mujoco.mj_integratePos(self.model.model, q, basis @ vel, 1.0)
+        mujoco.mj_integratePos(self.model.model, q, self.params.step(self.model, q_t, vel), 1.0)
         d = self.model.kinematics(q, self._data_w)
         b = samples.bodies
         xmat = d.xmat[b].reshape(-1, 3, 3)
@@ -775,7 +797,7 @@ class Tracker:
     def _evaluate(self, p: _Problem, level: int, vel: np.ndarray, scale: float | None = None):
         """Residuals at ``vel`` on scale ``level``: an _Eval with the robust objective."""
         lv = p.levels[level]
-        d, points = self._warp(p.q_t, p.basis, vel, lv.samples)
+        d, points = self._warp(p.q_t, vel, lv.samples)
         uv1 = p.cam1.project(points)
         val, valid = bilinear(lv.stack1, uv1)
         if lv.stack_sil is not None and lv.outline.any():
@@ -950,7 +972,9 @@ class Tracker:
         if n < max(3 * k, 20):
             self.lost = True
             q_next = q_t.copy()
-            mujoco.mj_integratePos(self.model.model, q_next, basis @ r, 1.0)
+            mujoco.mj_integratePos(
+                self.model.model, q_next, self.params.step(self.model, q_t, r), 1.0
+            )
             self.model.clip_to_range(q_next)
             log = FrameLog(
                 frame if next_frame is None else next_frame,
@@ -988,7 +1012,7 @@ class Tracker:
         on_person = np.ones(n)
         if self._silhouettes:
             extra, stacks_sil, on_person = self._silhouette_rows(
-                samples, maps, d, (cam0, cam1), q_t, basis, r, sigmas, (frame, f1), k1
+                samples, maps, d, (cam0, cam1), q_t, r, sigmas, (frame, f1), k1
             )
             want = np.where(extra.kind == 2, -(maps.stride + 1) / 2 * o.silhouette_gain, 0.0)
             templates = [np.concatenate([t, want]) for t in templates]
@@ -1056,7 +1080,9 @@ class Tracker:
         stages["solve"] = t3 - t2
         # 5. integrate
         q_next = q_t.copy()
-        mujoco.mj_integratePos(self.model.model, q_next, basis @ vel, 1.0)
+        mujoco.mj_integratePos(
+            self.model.model, q_next, self.params.step(self.model, q_t, vel), 1.0
+        )
         pushed = self.model.range_excess(q_next) > o.range_slack
         clipped = self.model.clip_to_range(q_next)
         if clipped:  # the velocity that was really applied
@@ -1102,6 +1128,20 @@ def _grid_overlap(maps, mask: np.ndarray, area: float | None = None):
     inter = float(np.sum(fg & mask[at])) * maps.stride**2
     area = float(mask.sum()) if area is None else area
     return inter, float(fg.sum()) * maps.stride**2 + area - inter, at
+
+
+#: Anchor points on the trunk seen more obliquely than this (the cosine of the angle between the
+#: surface normal and the way to the camera) are left out: their print is squeezed to a smear.
+FACING_MIN = 0.3
+
+
+def _facing(world: np.ndarray, normal: np.ndarray, camera: Camera) -> np.ndarray:
+    """(N,) cosine between surface normals and the direction to the camera (1: face on);
+    -1 where the normal is NaN."""
+    to_cam = camera.position - world
+    to_cam /= np.linalg.norm(to_cam, axis=1, keepdims=True)
+    c = np.sum(to_cam * normal, axis=1)
+    return np.clip(np.where(np.isfinite(c), c, -1.0), -1.0, 1.0)
 
 
 def _photometric_residual(value, template, g, valid, lo=0.5, hi=2.0):

@@ -74,6 +74,31 @@ def test_root_forward_follows_the_heading(body_model):
     )
 
 
+def test_a_turning_walkers_steps_stay_on_its_arc(body_model):
+    """root_forward steps along the mid-step heading: at a constant speed and turning rate the
+    root stays on its circle, where stepping along the start heading slips off it sideways."""
+    pset = resolve(body_model, "corner", side="right")
+    vel = np.zeros(len(pset))
+    speed, rate = 0.04, np.radians(4.0)  # m and rad per frame: 1.2 m/s, 120 deg/s at 30 fps
+    vel[pset.names.index("root_forward")] = speed
+    vel[pset.names.index("root_yaw")] = rate
+    adr = [body_model.model.jnt_qposadr[body_model.joint_id(n)] for n in ("root_x", "root_y")]
+    radius = speed / (2 * np.sin(rate / 2))  # the circle through the chord ends
+    ends = {}
+    for how in ("step", "start"):
+        q = body_model.qpos_from_named({})
+        for _ in range(22):  # a quarter turn
+            dq = pset.step(body_model, q, vel) if how == "step" else pset.basis(body_model, q) @ vel
+            mujoco.mj_integratePos(body_model.model, q, dq, 1.0)
+        ends[how] = q[adr]
+    # The circle's centre lies square off the middle of the first step's chord.
+    along = np.array([np.cos(rate / 2), np.sin(rate / 2)])
+    centre = speed / 2 * along + radius * np.cos(rate / 2) * np.array([-along[1], along[0]])
+    off = {how: abs(np.linalg.norm(e - centre) - radius) for how, e in ends.items()}
+    assert off["step"] < 1e-9
+    assert off["start"] > 0.01  # m: half a turning step's sideways slip, every step
+
+
 def test_projection_and_image_rows_match_finite_differences(body_model):
     """G J (the paper's (8) and (11)) is the derivative of the brightness seen by a moving point."""
     rng = np.random.default_rng(3)

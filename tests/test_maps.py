@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mjtrack.camera import Camera
-from mjtrack.maps import Maps, RaycastMaps, RenderMaps, near_occluder
+from mjtrack.maps import Maps, RaycastMaps, RenderMaps, near_occluder, surface_normals
 
 
 @pytest.fixture(scope="module")
@@ -84,6 +84,31 @@ def test_depth_back_projects_onto_the_surface(body_model, posed):
         dist = mujoco.mj_ray(m, d, start, direction, None, 1, -1, geomid)
         assert dist == pytest.approx(0.01, abs=1e-4)
         assert m.geom_bodyid[geomid[0]] == maps.body[v[i], u[i]]
+
+
+def test_surface_normals_are_those_of_the_capsules_and_boxes(body_model, posed):
+    d, c = posed
+    m = body_model.model
+    maps = RaycastMaps(body_model)(d, c)
+    for name in ("right_thigh", "pelvis"):  # a capsule along its body's -z, a box
+        g = m.geom(name)
+        v, u = np.nonzero(maps.body == g.bodyid[0])
+        pts = c.back_project(np.stack([u, v], 1).astype(float), maps.depth[v, u].astype(float))
+        normals = surface_normals(body_model, d, c, pts)
+        R = d.xmat[g.bodyid[0]].reshape(3, 3)
+        local = (pts - d.xpos[g.bodyid[0]]) @ R  # in the body frame
+        if name == "pelvis":  # the box is not turned in its body
+            local = local - m.geom_pos[g.id]
+            face = np.argmax(np.abs(local) / m.geom_size[g.id], axis=1)
+            want = np.zeros_like(local)
+            want[np.arange(len(local)), face] = np.sign(local[np.arange(len(local)), face])
+        else:
+            axis = np.zeros_like(local)
+            axis[:, 2] = np.clip(local[:, 2], -0.4165, 0.0)
+            want = (local - axis) / np.linalg.norm(local - axis, axis=1, keepdims=True)
+        cos = np.sum(normals * (want @ R.T), axis=1)
+        assert len(pts) > 200 and np.quantile(cos, 0.05) > 0.999, name
+    assert np.isnan(surface_normals(body_model, d, c, c.position + [[0.0, 0.0, 5.0]])).all()
 
 
 def test_strided_ray_casting_samples_the_full_maps(body_model, posed):

@@ -29,6 +29,16 @@ def test_paper_profiles_track_their_motion(synth_seq, motion):
     assert (res.arrays["status"] == "ok").all()
 
 
+def test_the_corner_profile_follows_the_whole_turn(synth_seq):
+    """The 90 degree turn (frames 24-60), which the start frame's anchors used to hold back and
+    the start heading's steps made slip sideways: both cost a lateral offset that the paper's
+    seven parameters cannot undo (root error 19 mm, 82 at worst)."""
+    _, res, ev = track(synth_seq("corner", frames=60))
+    assert ev.joint_rmse < 2.0, ev.summary()
+    assert ev.root_error < 14.0 and ev.root_error_max < 40.0, ev.summary()  # 8 and 27 mm
+    assert not ev.past_bound
+
+
 def test_side_profile_tracks_walking(synth_seq):
     _, res, ev = track(synth_seq("walk", frames=30), params="side")
     assert len(res.params) == 18
