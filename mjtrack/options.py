@@ -85,7 +85,9 @@ class TrackOptions:
         side half a gait period earlier, once the period shows in the series), "copy" (both
         sides alike, as in standing up), "auto" (copy when the body stays in place, see
         :func:`mjtrack.symmetry.in_place`; else half-period once the motion shows a period,
-        nothing before) or "none".
+        and before that, while the body travels, the swinging joints (hips, shoulders,
+        elbows) mirrored about the start pose: far plus near as in the start frame) or
+        "none".
     heading, heading_sigma : float
         The prior that turns the body to face along the way it has moved over the last half
         second, forwards or backwards (lambda in grey levels, sigma in rad; see

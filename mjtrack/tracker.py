@@ -45,6 +45,10 @@ from .symmetry import IN_PLACE_SPEED, gait_period, in_place, joint_pairs, shifte
 #: Joints (by name ending) with a prior toward the neutral pose (see Tracker._pose_priors):
 #: rotations a side view sees mostly in depth, and the ankle, whose foot shows few pixels.
 WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle")
+#: Joints (by name ending) that swing to and fro about as sines in walking and running, the two
+#: sides half a period apart: before the period shows, the hidden far one mirrors the near one
+#: (their sum stays at the start frame's).
+SWINGING = ("_hip_flex", "_shoulder_flex", "_elbow")
 #: The travel direction of the heading prior is the root's over this many seconds.
 TRAVEL_TIME = 0.5
 #: Grid step (pixels) of the silhouette refinement's overlap score.
@@ -245,6 +249,12 @@ class Tracker:
             for far, near in joint_pairs(model.joint_names, params.side)
             if far in estimated
         ]  # fmt: skip
+        # The pairs that swing to and fro like sines in a gait (hips, shoulders, elbows): half
+        # a period apart, the two sides' sum stays where it started.
+        self._swinging = {
+            i for i, (far_dof, _, _) in enumerate(self._pairs)
+            if model.dof_names[far_dof].endswith(SWINGING)
+        }  # fmt: skip
         pelvis = int(model.body_ids[0])
         self._param_body = np.array(
             [int(m.dof_bodyid[dof]) if dof >= 0 else pelvis for dof in params._dofs], int
@@ -404,7 +414,8 @@ class Tracker:
 
     def _mirror_mode(self) -> tuple[str, float | None]:
         """How the far side follows the near one now: "half-period" (with the period, frames),
-        "copy", or "off" (no symmetry, or no period seen yet)."""
+        "copy", "anti-phase" (a body that travels before its period shows: see
+        :data:`SWINGING`), or "off"."""
         o = self.options
         if o.mirror == "none" or not self._pairs or not self._history:
             return "off", None
@@ -416,10 +427,20 @@ class Tracker:
             # Judged over the last two seconds: someone who stood and then walks off is a walker.
             if in_place(hist[-int(2 * self.fps) :, self._root_xy], self.fps):
                 return "copy", None
-        if len(self._history) <= 2 * lags[0]:
-            return "off", None
-        period = gait_period(hist[:, [p[1] for p in self._pairs]], min_lag=lags[0], max_lag=lags[1])
-        return ("half-period", period) if period else ("off", None)
+        period = None
+        if len(self._history) > 2 * lags[0]:
+            period = gait_period(hist[:, [p[1] for p in self._pairs]], min_lag=lags[0],
+                                 max_lag=lags[1])  # fmt: skip
+        if period:
+            return "half-period", period
+        # No period yet (the first 1.2 periods): a walker's or runner's swinging joints.
+        walks = (
+            o.mirror == "auto"
+            and len(self._root_xy) == 2
+            and len(hist) > 3
+            and not in_place(hist[-int(2 * self.fps) :, self._root_xy], self.fps)
+        )
+        return ("anti-phase", None) if walks else ("off", None)
 
     def _pose_priors(self, q_t: np.ndarray, hidden: np.ndarray):
         """The pose prior rows for this frame; also says which symmetry prior is on.
@@ -430,8 +451,10 @@ class Tracker:
           does see them the image overrides the prior;
         - limbs of the far side that the camera does not see toward the near side's mirror
           image (the paper's Section 6.4): half a gait period earlier when the near side moves
-          periodically ("half-period"), at the same time ("copy"); weighted by how hidden the
-          far limb is;
+          periodically ("half-period"), at the same time ("copy"); before a walker's period
+          shows, the swinging joints' sum of the two sides toward the start frame's
+          ("anti-phase": two sines half a period apart sum to a constant); weighted by how
+          hidden the far limb is;
         - with ``heading``, the yaw toward the way the body has gone, forwards or backwards
           (whichever is nearer): people walk and run along their sagittal plane, not across
           it. For a person in profile the image barely tells a profile from a three-quarter
@@ -457,14 +480,17 @@ class Tracker:
         mode, period = self._mirror_mode()
         if o.symmetry > 0 and mode != "off":
             hist = np.asarray(self._history)
-            for far_dof, near_qadr, body in self._pairs:
-                if hidden[body] <= 0.05:
+            for i, (far_dof, near_qadr, body) in enumerate(self._pairs):
+                if hidden[body] <= 0.05 or (mode == "anti-phase" and i not in self._swinging):
                     continue
                 row = np.zeros(nv)
                 row[far_dof] = 1.0
                 if mode == "copy":  # both sides alike: far minus near toward zero
                     row[self._qadr_dof[near_qadr]] = -1.0
                     target = 0.0
+                elif mode == "anti-phase":  # no period yet: far plus near as in the start
+                    row[self._qadr_dof[near_qadr]] = 1.0
+                    target = float(hist[0, self._dof_qadr[far_dof]] + hist[0, near_qadr])
                 else:  # the near side's value half a period before frame t+1
                     target = float(shifted(hist[:, near_qadr], len(hist) - period / 2))
                 L_extra.append(row)

@@ -31,10 +31,10 @@ def test_joint_pairs_and_shifted(body_model):
     np.testing.assert_allclose(shifted(series, 20), [9.0, 18.0])  # clamped
 
 
-@pytest.mark.parametrize(("speed", "mode"), [(0.0, "copy"), (0.05, "copy"), (1.2, "off")])
+@pytest.mark.parametrize(("speed", "mode"), [(0.0, "copy"), (0.05, "copy"), (1.2, "anti-phase")])
 def test_auto_mirror_copies_the_near_side_for_a_body_that_stays_in_place(body_model, speed, mode):
     # Half a second of history, without a gait period: a body that stays in place (squat,
-    # jump) moves its sides alike; a walker's far side is not copied.
+    # jump) moves its sides alike; a walker's far side is not copied but mirrored.
     from mjtrack.params import resolve
     from mjtrack.tracker import Tracker
 
@@ -45,6 +45,34 @@ def test_auto_mirror_copies_the_near_side_for_a_body_that_stays_in_place(body_mo
         q[x] = speed * f / 30.0
         tracker._history.append(q)
     assert tracker._mirror_mode()[0] == mode
+
+
+def test_before_its_period_shows_a_walkers_hidden_swinging_joints_mirror_the_near_ones(body_model):
+    # A walker 0.3 s in (too soon for a period): the far hip, shoulder and elbow are pulled to
+    # keep the two sides' sum at the start frame's; the far knee, which does not swing like a
+    # sine, is left to the image.
+    from mjtrack.params import resolve
+    from mjtrack.tracker import Tracker
+
+    tracker = Tracker(body_model, resolve(body_model, "full"), fps=30.0)
+    x = body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
+    start = {"root_z": 0.9, "left_hip_flex": -0.2, "right_hip_flex": 0.3, "left_elbow": 0.5}
+    for f in range(10):
+        q = body_model.qpos_from_named({**start, "right_hip_flex": 0.3 - 0.05 * f})
+        q[x] = 1.2 * f / 30.0
+        tracker._history.append(q)
+    hidden = np.ones(body_model.model.nbody)
+    L, b, c, _, mode = tracker._pose_priors(tracker._history[-1], hidden)
+    assert mode == "anti-phase"
+    dof = {n: i for i, n in enumerate(body_model.dof_names)}
+    mirrored = {}
+    for row, target in zip(L, b, strict=True):
+        far = [n for n in dof if n.startswith("left_") and row[dof[n]] == 1.0]
+        if far and row[dof["right_" + far[0][5:]]] == 1.0:
+            mirrored[far[0]] = target
+    assert set(mirrored) == {"left_hip_flex", "left_shoulder_flex", "left_elbow"}
+    assert mirrored["left_hip_flex"] == pytest.approx(0.1)  # -0.2 + 0.3
+    assert mirrored["left_elbow"] == pytest.approx(0.5 + 0.0)
 
 
 @pytest.mark.parametrize(("speed", "used"), [(0.0, "copy"), (1.2, "half-period")])
