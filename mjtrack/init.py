@@ -34,6 +34,11 @@ REFINE = 2
 #: shared walk's model faced 45 to 60 degrees too far toward the camera without it (the
 #: person faces left throughout), 8 to 12 with it, for a mean IoU about 0.01 lower.
 HEADING = 4.0
+#: The trunk-anchor squeeze that init writes for real video (TrackOptions.anchor_squeeze): 0,
+#: all anchors kept. The image barely fixes a real person's yaw, and the start frame's trunk
+#: anchors hold it; dropping them as the estimate turned let the model spin round where the
+#: shared walk's person stops (1 of 3 row-sampling seeds turned 180 degrees).
+ANCHOR_SQUEEZE = 0.0
 
 #: The person's height in pixels that init has the frames tracked at (``[track] work_size``):
 #: the silhouette is only as exact as its pixels. On the shared 720p walk (the person 400 px
@@ -131,7 +136,7 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
                    "look_at": [0.0, 0.0, round(cam_height, 4)], "up": [0.0, 0.0, 1.0]},
         "body": {"model": "bundled", "height": float(height), "size": dims},
         "track": {"params": "full", "start": int(frame), "direction": "both", "silhouette": 1.0,
-                  "refine": REFINE, "heading": HEADING,
+                  "refine": REFINE, "heading": HEADING, "anchor_squeeze": ANCHOR_SQUEEZE,
                   "work_size": work_size(W, H, bottom - top)},
         "pose": {k: round(v, 3) for k, v in model.named(q, degrees=True).items()},
     }  # fmt: skip

@@ -49,6 +49,8 @@ WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle"
 #: sides half a period apart: before the period shows, the hidden far one mirrors the near one
 #: (their sum stays at the start frame's).
 SWINGING = ("_hip_flex", "_shoulder_flex", "_elbow")
+#: ... for this long from the start of a run, s.
+ANTI_PHASE_TIME = 2.0
 #: The travel direction of the heading prior is the root's over this many seconds.
 TRAVEL_TIME = 0.5
 #: Grid step (pixels) of the silhouette refinement's overlap score.
@@ -433,12 +435,13 @@ class Tracker:
                                  max_lag=lags[1])  # fmt: skip
         if period:
             return "half-period", period
-        # No period yet (the first 1.2 periods): a walker's or runner's swinging joints.
+        # No period yet, in the time a walker's takes to show (1.2 periods): the swinging
+        # joints. Later, a motion with no period is no gait to mirror.
         walks = (
             o.mirror == "auto"
             and len(self._root_xy) == 2
-            and len(hist) > 3
-            and not in_place(hist[-int(2 * self.fps) :, self._root_xy], self.fps)
+            and 3 < len(hist) <= ANTI_PHASE_TIME * self.fps
+            and not in_place(hist[:, self._root_xy], self.fps)
         )
         return ("anti-phase", None) if walks else ("off", None)
 
@@ -770,13 +773,14 @@ class Tracker:
         # (and differently lit), and pulls against the turn (the corner walk's lagged by 7
         # degrees). The limbs keep theirs: a limb's obliquity comes from its estimated pose, so
         # a misplaced limb would lose the very anchors that bring it back.
-        normal = np.einsum("nij,nj->ni", xmat, self._ref_normal)
-        facing = _facing(world, normal, camera)
-        ratio = np.maximum(facing, 1e-6) / np.maximum(self._ref_facing, 1e-6)
-        turned = (facing <= FACING_MIN) | (
-            np.abs(np.log(ratio)) >= np.log1p(self.options.anchor_squeeze)
-        )
-        ok &= ~(turned & self._is_trunk[ref.bodies])
+        if self.options.anchor_squeeze > 0:
+            normal = np.einsum("nij,nj->ni", xmat, self._ref_normal)
+            facing = _facing(world, normal, camera)
+            ratio = np.maximum(facing, 1e-6) / np.maximum(self._ref_facing, 1e-6)
+            turned = (facing <= FACING_MIN) | (
+                np.abs(np.log(ratio)) >= np.log1p(self.options.anchor_squeeze)
+            )
+            ok &= ~(turned & self._is_trunk[ref.bodies])
         idx = np.flatnonzero(ok)
         n = self.options.anchor_samples
         if len(idx) > n:
