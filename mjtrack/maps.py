@@ -88,14 +88,22 @@ def _bounding_box(model: BodyModel, data: mujoco.MjData, camera: Camera, pad: in
     return u0, v0, u1, v1
 
 
+def _body_group(model: BodyModel) -> np.ndarray | None:
+    """The geom-group filter that rays see the body's geoms through (None: every group, for a
+    model that does not put its body in BODY_GROUP)."""
+    if not (model.model.geom_group == BODY_GROUP).any():
+        return None
+    group = np.zeros(6, np.uint8)
+    group[BODY_GROUP] = 1
+    return group
+
+
 class RaycastMaps:
     """Region and depth maps by ray casting (``mj_multiRay``) over the model's bounding box."""
 
     def __init__(self, model: BodyModel):
         self.model = model
-        self._group = np.zeros(6, np.uint8)
-        self._group[BODY_GROUP] = 1
-        self._any_group = not (model.model.geom_group == BODY_GROUP).any()
+        self._group = _body_group(model)
         self._geom_body = model.model.geom_bodyid.astype(np.int16)
 
     def __call__(self, data: mujoco.MjData, camera: Camera, stride: int = 1) -> Maps:
@@ -122,10 +130,10 @@ class RaycastMaps:
         n = len(uv)
         geomid = np.empty(n, np.int32)
         dist = np.empty(n)
-        group = None if self._any_group else self._group
         mujoco.mj_multiRay(
-            self.model.model, data, camera.position, vec, group, 1, -1, geomid, dist, None, n, 1e6
-        )
+            self.model.model, data, camera.position, vec, self._group, 1, -1, geomid, dist, None,
+            n, 1e6,
+        )  # fmt: skip
         hit = geomid >= 0
         # The rays have unit camera z, so the distance along them is the camera depth.
         sub_body = np.full(n, -1, np.int16)
@@ -147,13 +155,10 @@ def surface_normals(model: BodyModel, data: mujoco.MjData, camera: Camera,
     geomid = np.empty(n, np.int32)
     dist = np.empty(n)
     normal = np.empty(3 * n)
-    group = np.zeros(6, np.uint8)
-    group[BODY_GROUP] = 1
-    if not (model.model.geom_group == BODY_GROUP).any():
-        group = None
     mujoco.mj_multiRay(
-        model.model, data, camera.position, vec, group, 1, -1, geomid, dist, normal, n, 1e6
-    )
+        model.model, data, camera.position, vec, _body_group(model), 1, -1, geomid, dist, normal,
+        n, 1e6,
+    )  # fmt: skip
     out = normal.reshape(n, 3)
     out[geomid < 0] = np.nan
     return out

@@ -101,6 +101,12 @@ class ParamSet:
                 dq = self.basis(model, qpos, turn=0.5 * turn) @ vel
         return dq
 
+    def velocity(self, model: BodyModel, qpos: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """The (k,) parameter velocity whose :meth:`step` from ``qpos`` comes nearest the dof
+        displacement ``dq`` (nv,) (least squares)."""
+        turn = float(dq[_root_dof(model, "root_yaw")]) if -1 in self._dofs else 0.0
+        return np.linalg.lstsq(self.basis(model, qpos, turn=0.5 * turn), dq, rcond=None)[0]
+
 
 def _root_dof(model: BodyModel, name: str) -> int:
     return int(model.model.jnt_dofadr[model.joint_id(name)])

@@ -1118,7 +1118,7 @@ class Tracker:
         if clipped:  # the velocity that was really applied
             dq = np.empty(self.model.nv)
             mujoco.mj_differentiatePos(self.model.model, dq, 1.0, q_t, q_next)
-            vel = np.linalg.lstsq(basis, dq, rcond=None)[0]
+            vel = self.params.velocity(self.model, q_t, dq)
         if self._silhouettes and o.refine > 0:
             q_next = self._refine(q_next, cam1, f1)
         self._history.append(q_next.copy())

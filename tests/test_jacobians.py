@@ -89,6 +89,8 @@ def test_a_turning_walkers_steps_stay_on_its_arc(body_model):
         q = body_model.qpos_from_named({})
         for _ in range(22):  # a quarter turn
             dq = pset.step(body_model, q, vel) if how == "step" else pset.basis(body_model, q) @ vel
+            if how == "step":  # and back: the velocity of a step
+                np.testing.assert_allclose(pset.velocity(body_model, q, dq), vel, atol=1e-12)
             mujoco.mj_integratePos(body_model.model, q, dq, 1.0)
         ends[how] = q[adr]
     # The circle's centre lies square off the middle of the first step's chord.
