@@ -125,8 +125,10 @@ class TrackOptions:
     anchor_depth_tol : float
         An anchor point counts as seen when its depth is within this of the depth map, m.
     anchor_squeeze : float
-        ... and, on the trunk, while the camera sees its surface no more than this fraction
-        more or less foreshortened than in the start frame (a turned face looks different);
+        ... and, on the trunk of a body that has turned (by 20 degrees or more about the
+        vertical, see ``tracker.ANCHOR_TURN``), while the camera sees its surface no more than
+        this fraction more or less foreshortened than in the start frame (a turned face looks
+        different);
         0 keeps every anchor (``mjtrack init`` writes 0 for real video).
     seed_step, seed_range : float, int
         The grid tried for each distal link's velocity when the start is poor: ``seed_range``

@@ -51,6 +51,10 @@ WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle"
 SWINGING = ("_hip_flex", "_shoulder_flex", "_elbow")
 #: ... for this long from the start of a run, s.
 ANTI_PHASE_TIME = 2.0
+#: Trunk anchors are judged by their foreshortening once the root has turned by more than this
+#: about the vertical since the start frame, rad: a body that only bends (a squat, a jump)
+#: keeps them, and they hold it against a cluttered background.
+ANCHOR_TURN = 0.35
 #: The travel direction of the heading prior is the root's over this many seconds.
 TRAVEL_TIME = 0.5
 #: Grid step (pixels) of the silhouette refinement's overlap score.
@@ -440,7 +444,7 @@ class Tracker:
         walks = (
             o.mirror == "auto"
             and len(self._root_xy) == 2
-            and 3 < len(hist) <= ANTI_PHASE_TIME * self.fps
+            and lags[0] < len(hist) <= ANTI_PHASE_TIME * self.fps
             and not in_place(hist[:, self._root_xy], self.fps)
         )
         return ("anti-phase", None) if walks else ("off", None)
@@ -755,6 +759,15 @@ class Tracker:
         for ck in [k for k in self._stack_cache if k[0] == "ref"]:
             del self._stack_cache[ck]
 
+    def _turned(self, data: mujoco.MjData) -> bool:
+        """The root has turned about the vertical by more than ANCHOR_TURN since the start."""
+        if not self._history:
+            return False
+        yaw = self.model.joint_id("root_yaw")
+        adr = self.model.model.jnt_qposadr[yaw]
+        turn = float(data.qpos[adr] - self._history[0][adr])
+        return abs((turn + math.pi) % (2 * math.pi) - math.pi) > ANCHOR_TURN
+
     def _visible_anchors(self, maps, data: mujoco.MjData, camera: Camera, frame: int):
         """The anchor points that frame t shows (not hidden, not turned away)."""
         ref = self._ref
@@ -773,7 +786,7 @@ class Tracker:
         # (and differently lit), and pulls against the turn (the corner walk's lagged by 7
         # degrees). The limbs keep theirs: a limb's obliquity comes from its estimated pose, so
         # a misplaced limb would lose the very anchors that bring it back.
-        if self.options.anchor_squeeze > 0:
+        if self.options.anchor_squeeze > 0 and self._turned(data):
             normal = np.einsum("nij,nj->ni", xmat, self._ref_normal)
             facing = _facing(world, normal, camera)
             ratio = np.maximum(facing, 1e-6) / np.maximum(self._ref_facing, 1e-6)

@@ -39,6 +39,19 @@ def test_the_corner_profile_follows_the_whole_turn(synth_seq):
     assert not ev.past_bound
 
 
+@pytest.mark.parametrize(("yaw", "turned"), [(10.0, False), (30.0, True), (-350.0, False)])
+def test_trunk_anchors_are_judged_by_foreshortening_only_after_a_turn(body_model, yaw, turned):
+    import mujoco
+
+    from mjtrack.params import resolve
+    from mjtrack.tracker import Tracker
+
+    tracker = Tracker(body_model, resolve(body_model, "corner"), fps=30.0)
+    tracker._history.append(body_model.qpos_from_named({}))
+    q = body_model.qpos_from_named({"root_yaw": yaw}, degrees=True)
+    assert tracker._turned(body_model.kinematics(q, mujoco.MjData(body_model.model))) == turned
+
+
 def test_side_profile_tracks_walking(synth_seq):
     _, res, ev = track(synth_seq("walk", frames=30), params="side")
     assert len(res.params) == 18
