@@ -48,7 +48,7 @@ def test_auto_mirror_copies_the_near_side_for_a_body_that_stays_in_place(body_mo
 
 
 def test_before_its_period_shows_a_walkers_hidden_swinging_joints_mirror_the_near_ones(body_model):
-    # A walker 0.3 s in (too soon for a period): the far hip, shoulder and elbow are pulled to
+    # A walker 0.5 s in (too soon for a period): the far hip, shoulder and elbow are pulled to
     # keep the two sides' sum at the start frame's; the far knee, which does not swing like a
     # sine, is left to the image.
     from mjtrack.params import resolve
@@ -57,7 +57,7 @@ def test_before_its_period_shows_a_walkers_hidden_swinging_joints_mirror_the_nea
     tracker = Tracker(body_model, resolve(body_model, "full"), fps=30.0)
     x = body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
     start = {"root_z": 0.9, "left_hip_flex": -0.2, "right_hip_flex": 0.3, "left_elbow": 0.5}
-    for f in range(10):
+    for f in range(16):
         q = body_model.qpos_from_named({**start, "right_hip_flex": 0.3 - 0.05 * f})
         q[x] = 1.2 * f / 30.0
         tracker._history.append(q)
