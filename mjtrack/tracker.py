@@ -737,9 +737,9 @@ class Tracker:
 
         Each frame then also compares the next image with the start frame's brightness of the
         surface points it sees, which ties the model back to the image in absolute terms so that
-        frame-to-frame errors do not accumulate (the drift of the paper's Section 7). A point
-        counts only while the camera sees it about as obliquely as it did then (see
-        :meth:`_visible_anchors`).
+        frame-to-frame errors do not accumulate (the drift of the paper's Section 7). Once the
+        body has turned, a point on the trunk counts only while the camera sees it about as
+        obliquely as it did then (see :meth:`_visible_anchors`).
         """
         if self.options.anchor <= 0:
             self._ref = None
@@ -1173,7 +1173,7 @@ def _grid_overlap(maps, mask: np.ndarray, area: float | None = None):
     return inter, float(fg.sum()) * maps.stride**2 + area - inter, at
 
 
-#: Anchor points on the trunk seen more obliquely than this (the cosine of the angle between the
+#: Anchor points on a turned body's trunk seen more obliquely than this (the cosine of the angle between the
 #: surface normal and the way to the camera) are left out: their print is squeezed to a smear.
 FACING_MIN = 0.3
 
