@@ -444,7 +444,7 @@ class Tracker:
         walks = (
             o.mirror == "auto"
             and len(self._root_xy) == 2
-            and lags[0] < len(hist) <= ANTI_PHASE_TIME * self.fps
+            and 3 < len(hist) <= ANTI_PHASE_TIME * self.fps
             and not in_place(hist[:, self._root_xy], self.fps)
         )
         return ("anti-phase", None) if walks else ("off", None)
