@@ -55,6 +55,9 @@ ANTI_PHASE_TIME = 2.0
 #: about the vertical since the start frame, rad: a body that only bends (a squat, a jump)
 #: keeps them, and they hold it against a cluttered background.
 ANCHOR_TURN = 0.35
+#: ... and those seen more obliquely than this (the cosine of the angle between the surface
+#: normal and the way to the camera) are left out: their print is squeezed to a smear.
+FACING_MIN = 0.3
 #: The travel direction of the heading prior is the root's over this many seconds.
 TRAVEL_TIME = 0.5
 #: Grid step (pixels) of the silhouette refinement's overlap score.
@@ -85,6 +88,12 @@ class _Samples:
 
     def __len__(self) -> int:
         return len(self.bodies)
+
+    def posed(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The points in the world for the pose in ``data`` (N, 3), m, and their bodies'
+        rotation matrices (N, 3, 3)."""
+        xmat = data.xmat[self.bodies].reshape(-1, 3, 3)
+        return data.xpos[self.bodies] + np.einsum("nij,nj->ni", xmat, self.local), xmat
 
     def subset(self, idx) -> _Samples:
         return _Samples(*(getattr(self, f.name)[idx] for f in dataclasses.fields(self)))
@@ -281,6 +290,7 @@ class Tracker:
         self._yaw_dof = (
             int(m.jnt_dofadr[model.joint_id("root_yaw")]) if "root_yaw" in params.names else None
         )
+        self._yaw_qadr = int(m.jnt_qposadr[model.joint_id("root_yaw")])
         # The limbs (by the model's <side>_<segment> names): the parts a limb in front of them
         # can drag (see TrackOptions.occlusion_margin).
         self._limbs = [b for b, n in enumerate(model.body_names) if n.startswith(LIMB_SIDES)]
@@ -750,8 +760,7 @@ class Tracker:
         ref.groups = ref.bodies + 1_000_000  # anchor rows are equalised apart from frame rows
         self._ref = ref
         # Each point's surface normal in its body frame, and how obliquely the camera saw it.
-        xmat = d.xmat[ref.bodies].reshape(-1, 3, 3)
-        world = d.xpos[ref.bodies] + np.einsum("nij,nj->ni", xmat, ref.local)
+        world, xmat = ref.posed(d)
         normal = surface_normals(self.model, d, camera, world)
         self._ref_normal = np.einsum("nji,nj->ni", xmat, np.nan_to_num(normal))
         self._ref_facing = _facing(world, normal, camera)
@@ -763,16 +772,14 @@ class Tracker:
         """The root has turned about the vertical by more than ANCHOR_TURN since the start."""
         if not self._history:
             return False
-        yaw = self.model.joint_id("root_yaw")
-        adr = self.model.model.jnt_qposadr[yaw]
+        adr = self._yaw_qadr
         turn = float(data.qpos[adr] - self._history[0][adr])
         return abs((turn + math.pi) % (2 * math.pi) - math.pi) > ANCHOR_TURN
 
     def _visible_anchors(self, maps, data: mujoco.MjData, camera: Camera, frame: int):
         """The anchor points that frame t shows (not hidden, not turned away)."""
         ref = self._ref
-        xmat = data.xmat[ref.bodies].reshape(-1, 3, 3)
-        world = data.xpos[ref.bodies] + np.einsum("nij,nj->ni", xmat, ref.local)
+        world, xmat = ref.posed(data)
         uv = camera.project(world)
         z = camera.to_camera(world)[:, 2]
         ok = np.isfinite(uv).all(axis=1)
@@ -832,10 +839,7 @@ class Tracker:
         q = q_t.copy()
         mujoco.mj_integratePos(self.model.model, q, self.params.step(self.model, q_t, vel), 1.0)
         d = self.model.kinematics(q, self._data_w)
-        b = samples.bodies
-        xmat = d.xmat[b].reshape(-1, 3, 3)
-        points = d.xpos[b] + np.einsum("nij,nj->ni", xmat, samples.local)
-        return d, points
+        return d, samples.posed(d)[0]
 
     def _evaluate(self, p: _Problem, level: int, vel: np.ndarray, scale: float | None = None):
         """Residuals at ``vel`` on scale ``level``: an _Eval with the robust objective."""
@@ -1171,11 +1175,6 @@ def _grid_overlap(maps, mask: np.ndarray, area: float | None = None):
     inter = float(np.sum(fg & mask[at])) * maps.stride**2
     area = float(mask.sum()) if area is None else area
     return inter, float(fg.sum()) * maps.stride**2 + area - inter, at
-
-
-#: Anchor points on a turned body's trunk seen more obliquely than this (the cosine of the angle between the
-#: surface normal and the way to the camera) are left out: their print is squeezed to a smear.
-FACING_MIN = 0.3
 
 
 def _facing(world: np.ndarray, normal: np.ndarray, camera: Camera) -> np.ndarray:
