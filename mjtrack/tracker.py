@@ -937,7 +937,11 @@ class Tracker:
                     best = e
         return best.vel
 
-    def _solve(self, p: _Problem, proximal: bool) -> tuple[_Eval, int]:
+    def _solve(self, p: _Problem, proximal: bool, hidden: np.ndarray) -> tuple[_Eval, int]:
+        """Solve coarse to fine; ``proximal``: the proximal links first, then a search over the
+        velocities of the distal links. ``hidden`` (k,): how hidden each parameter's body is;
+        the links more than half hidden are left out of the search (the image's noise would
+        choose their velocity) and keep their prior."""
         distal = self.params.distal
         passes = [~distal, None] if proximal and distal.any() else [None]
         vel = p.r.copy()
@@ -946,9 +950,11 @@ class Tracker:
         for n, free in enumerate(passes):
             if proximal and n == 1:
                 # The search's result stands in for the missing (or failed) prediction, held
-                # weakly: it lies on a grid.
-                vel = self._seed(p, vel, np.flatnonzero(distal))
-                p = dataclasses.replace(p, r=vel, r_prior=vel, prior_c=0.01 * p.prior_c)
+                # weakly: it lies on a grid. What the camera does not see keeps its prior.
+                seen = hidden < 0.5
+                vel = self._seed(p, vel, np.flatnonzero(distal & seen))
+                weak = np.where(seen, 0.01, 1.0) * p.prior_c
+                p = dataclasses.replace(p, r=vel, r_prior=vel, prior_c=weak)
             for level in range(len(p.levels)):
                 cur, it = self._solve_scale(p, level, vel, free)
                 vel = cur.vel
@@ -1096,7 +1102,7 @@ class Tracker:
         proximal = o.proximal_first == "always" or (
             o.proximal_first == "auto" and prediction is None
         )
-        cur, iters = self._solve(prob, proximal)
+        cur, iters = self._solve(prob, proximal, hidden[self._param_body])
         residual = math.sqrt(cur.loss)
         level = None
         if self._residual_level:  # the running residual level, at least the noise floor
@@ -1107,7 +1113,7 @@ class Tracker:
             and level is not None
             and residual > o.jump * level
         ):
-            alt, it2 = self._solve(prob, True)
+            alt, it2 = self._solve(prob, True, hidden[self._param_body])
             iters += it2
             if alt.data < cur.data:
                 cur, residual, proximal = alt, math.sqrt(alt.loss), True
