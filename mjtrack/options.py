@@ -92,6 +92,16 @@ class TrackOptions:
         The prior that turns the body to face along the way it has moved over the last half
         second, forwards or backwards (lambda in grey levels, sigma in rad; see
         :meth:`Tracker._pose_priors`); 0 for none. ``mjtrack init`` writes 4 for real video.
+    floor : float
+        The prior that keeps the feet (their heel and toe sites) out of the floor while the
+        body stays in place (standing up, squatting, jumping: see
+        :func:`mjtrack.symmetry.in_place`), one-sided: lambda in grey levels per
+        ``FLOOR_SIGMA`` (1 cm) that a foot sinks deeper than ``FLOOR_SLACK`` (1 cm); 0 for
+        none. The floor is the plane z = 0, where ``mjtrack synth`` and ``mjtrack init`` put
+        it, or the start pose's lowest foot point where that is lower. Feet planted for long
+        hold the body's height and depth, which a side view sees poorly. (For a walker or a
+        runner it did not help: the image places its feet, and where the legs are mistaken,
+        the floor makes them mistaken differently.)
     hold_hidden : bool
         A part more than half hidden has its predicted velocity damped toward zero (fully when
         it is wholly hidden): what the camera does not see keeps its pose.
@@ -171,6 +181,7 @@ class TrackOptions:
     mirror: str = "auto"
     hold_hidden: bool = False
     heading: float = 0.0
+    floor: float = 2.0
     heading_sigma: float = 0.3
     symmetry_sigma: float = 0.1
     anchor: float = 0.5

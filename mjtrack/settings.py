@@ -133,6 +133,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "symmetry": _number(0, 1e6),
         "hold_hidden": _boolean,
         "heading": _number(0, 1e6),
+        "floor": _number(0, 1e6),
         "heading_sigma": _number(0, 10, lo_open=True),
         "mirror": _choice("auto", "half-period", "copy", "none"),
         "symmetry_sigma": _number(0, 10, lo_open=True),

@@ -64,6 +64,11 @@ TRAVEL_TIME = 0.5
 REFINE_STRIDE = 3
 #: Distances from the person's pixels count up to this, pixels.
 REFINE_REACH = 100.0
+#: The feet may go this far (m) through the floor before the floor prior holds them: a
+#: softness, as retargeted and real feet sink a little.
+FLOOR_SLACK = 0.01
+#: ... and then as a prior of this sigma, m (its lambda is TrackOptions.floor).
+FLOOR_SIGMA = 0.01
 #: Name prefixes of the limbs' bodies.
 LIMB_SIDES = ("left_", "right_")
 
@@ -164,6 +169,11 @@ class _Problem:
     pose_b: np.ndarray  # (m,)
     pose_c: np.ndarray  # (m,)
     q_dof: np.ndarray  # (nv,) frame t's joint values in dof order
+    # The floor: sum_f c min(0, h_f + J_f . vel)^2 over the feet's points, h_f their height
+    # above the floor's lowest allowed level in frame t (m), J_f (f, k) its Jacobian.
+    floor_h: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    floor_J: np.ndarray | None = None
+    floor_c: float = 0.0
 
     def prior(self, vel: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """Prior energy at ``vel``, its Hessian (k, k) and half-gradient (k,)."""
@@ -173,6 +183,14 @@ class _Problem:
         energy = float(np.sum(self.prior_c * d * d) + np.sum(self.pose_c * e * e))
         H = np.diag(self.prior_c) + LP.T @ (self.pose_c[:, None] * LP)
         g = self.prior_c * d + LP.T @ (self.pose_c * e)
+        if self.floor_c > 0 and len(self.floor_h):
+            h = self.floor_h + self.floor_J @ vel
+            below = h < 0  # one-sided: only feet through the floor count
+            if below.any():
+                Jb = self.floor_J[below]
+                energy += self.floor_c * float(np.sum(h[below] ** 2))
+                H = H + self.floor_c * Jb.T @ Jb
+                g = g + self.floor_c * Jb.T @ h[below]
         return energy, H, g
 
 
@@ -275,6 +293,8 @@ class Tracker:
             [int(m.dof_bodyid[dof]) if dof >= 0 else pelvis for dof in params._dofs], int
         )
         self._stack_cache: dict = {}
+        self._feet = [i for i, n in enumerate(model.site_names) if n.endswith(("_heel", "_toe"))]
+        self._floor_z: float | None = None
         # (qpos address, step) of the silhouette refinement's coordinates: the tracked hinges
         # and the root's position.
         self._refine_coords = [
@@ -306,6 +326,7 @@ class Tracker:
         self._history: list[np.ndarray] = []
         self.lost = False
         self._low_support = 0  # frames in a row with too little support
+        self._floor_z = None
         if image is not None:
             self._history.append(q.copy())
             self.set_reference(image, q, camera)
@@ -327,6 +348,7 @@ class Tracker:
         self.lost = bool(state["lost"])
         self._low_support = int(state["low_support"])
         self._warned_cond = bool(state["warned_cond"])
+        self._floor_z = None
 
     def _initial_translation(self, d, samples, images, cameras, basis) -> np.ndarray:
         """Root translation velocity (as parameters) that moves the body by its image shift."""
@@ -439,10 +461,9 @@ class Tracker:
             return "copy", None
         lags = (max(2, int(0.4 * self.fps)), int(2.5 * self.fps))
         hist = np.asarray(self._history)
-        if o.mirror == "auto" and len(self._root_xy) == 2 and len(hist) > lags[0]:
+        if o.mirror == "auto" and self._stays_in_place(lags[0]):
             # Judged over the last two seconds: someone who stood and then walks off is a walker.
-            if in_place(hist[-int(2 * self.fps) :, self._root_xy], self.fps):
-                return "copy", None
+            return "copy", None
         period = None
         if len(self._history) > 2 * lags[0]:
             period = gait_period(hist[:, [p[1] for p in self._pairs]], min_lag=lags[0],
@@ -519,6 +540,37 @@ class Tracker:
             L = np.vstack([L, np.array(L_extra)])
         q_dof = np.where(self._dof_qadr >= 0, q_t[np.maximum(self._dof_qadr, 0)], 0.0)
         return L, np.array(b), np.array(c), q_dof, mode
+
+    def _stays_in_place(self, after: int = 1) -> bool:
+        """Whether the body has stayed in place over the last two seconds (see
+        :func:`mjtrack.symmetry.in_place`); False where its position is not tracked, and
+        until ``after`` frames are tracked."""
+        if len(self._root_xy) != 2 or len(self._history) <= after:
+            return False
+        hist = np.asarray(self._history[-int(2 * self.fps) :])
+        return in_place(hist[:, self._root_xy], self.fps)
+
+    def _floor_rows(self, d: mujoco.MjData, basis: np.ndarray, q_t: np.ndarray):
+        """The feet's heights above the floor's lowest allowed level (f,), m, and their
+        Jacobians (f, k) in frame t; none without feet or a floor prior.
+
+        The floor is the plane z = 0 (where ``mjtrack synth`` and ``mjtrack init`` put it),
+        or the start pose's lowest foot point where that is lower (a hand-written settings
+        file with its floor elsewhere), less FLOOR_SLACK.
+        """
+        m = self.model.model
+        if self.options.floor <= 0 or not self._feet or not self._stays_in_place():
+            return np.zeros(0), None
+        if self._floor_z is None:
+            start = self._history[0] if self._history else q_t
+            d0 = self.model.kinematics(start, self._data_w)
+            self._floor_z = min(0.0, float(d0.site_xpos[self._feet, 2].min())) - FLOOR_SLACK
+        jac = np.empty((3, m.nv))
+        rows = []
+        for i in self._feet:
+            mujoco.mj_jacSite(m, d, jac, None, i)
+            rows.append(jac[2] @ basis)
+        return d.site_xpos[self._feet, 2] - self._floor_z, np.array(rows)
 
     def _travel_axis(self) -> float | None:
         """The direction (rad, world yaw; modulo pi is what counts) the root has moved along
@@ -1097,8 +1149,10 @@ class Tracker:
             # runner's 10 cm a frame) starts inside the capture range.
             r = self._initial_translation(d, samples, images, cameras, basis)
         decay = np.where(self.params.angular | o.decay_translation, o.prior_decay, 1.0)
+        floor_h, floor_J = self._floor_rows(d, basis, q_t)
         prob = _Problem(q_t, basis, r, decay * r, levels, cam1, (o.lam / self.sigma) ** 2,
-                        L, b, c, q_dof)  # fmt: skip
+                        L, b, c, q_dof, floor_h, floor_J,
+                        (o.floor / FLOOR_SIGMA) ** 2)  # fmt: skip
         proximal = o.proximal_first == "always" or (
             o.proximal_first == "auto" and prediction is None
         )

@@ -1,5 +1,6 @@
 """The estimator on two frames: a known motion is recovered, each part of Sections 2 to 5."""
 
+import dataclasses
 import math
 
 import mujoco
@@ -281,3 +282,67 @@ def test_the_heading_prior_turns_the_body_along_the_way_it_goes(body_model, yaw,
             assert moving == pytest.approx([target]) and stopped == []
         else:
             assert moving == stopped == []
+
+
+def test_the_floor_prior_is_one_sided_and_its_gradient_is_exact():
+    """Energy c * min(0, h + J v)^2 summed over the feet: nothing for a foot above the floor;
+    its Hessian and half-gradient match finite differences below it."""
+    from mjtrack.tracker import _Problem
+
+    rng = np.random.default_rng(0)
+    k = 4
+    J = rng.normal(size=(3, k))
+    p = _Problem(np.zeros(1), np.eye(k), np.zeros(k), np.zeros(k), [], None, np.zeros(k),
+                 np.zeros((0, k)), np.zeros(0), np.zeros(0), np.zeros(k),
+                 floor_h=np.array([0.05, -0.02, 0.01]), floor_J=J, floor_c=1e4)  # fmt: skip
+    assert p.prior(np.zeros(k))[0] == pytest.approx(1e4 * 0.02**2)
+    v = rng.normal(size=k) * 0.01
+    e, H, g = p.prior(v)
+    h = p.floor_h + J @ v
+    assert e == pytest.approx(1e4 * np.sum(np.minimum(h, 0) ** 2))
+    eps = 1e-7
+    fd = [(p.prior(v + eps * d)[0] - p.prior(v - eps * d)[0]) / (4 * eps) for d in np.eye(k)]
+    np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-9)
+    below = h < 0
+    np.testing.assert_allclose(H, 1e4 * J[below].T @ J[below])
+    lifted = np.array([0.05, 0.02, 0.01])  # every foot above the floor: no energy, no pull
+    p_up = dataclasses.replace(p, floor_h=lifted)
+    e, H, g = p_up.prior(np.zeros(k))
+    assert e == 0 and not g.any() and not H.any()
+
+
+@pytest.mark.parametrize("speed, on", [(0.0, True), (1.2, False)])
+def test_the_floor_holds_a_body_in_place_not_a_walker(body_model, speed, on):
+    """The feet's heights above the floor (z = 0, less the 1 cm slack) and their Jacobians,
+    for a body that stays in place; none for one that walks (m/s)."""
+    from mjtrack.tracker import FLOOR_SLACK
+
+    pset = resolve(body_model, "full")
+    tracker = Tracker(body_model, pset, fps=30)
+    q = body_model.qpos_from_named({"root_z": 0.95, "left_knee": 30}, degrees=True)
+    tracker.begin()
+    for t in range(5):
+        qt = q.copy()
+        qt[0] += speed * t / 30
+        tracker._history.append(qt)
+    d = body_model.kinematics(qt)
+    h, J = tracker._floor_rows(d, pset.basis(body_model, qt), qt)
+    assert len(h) == (4 if on else 0)
+    if on:
+        feet = [body_model.site_names.index(f"{s}_{p}") for s in ("left", "right")
+                for p in ("heel", "toe")]  # fmt: skip
+        np.testing.assert_allclose(sorted(h), sorted(d.site_xpos[feet, 2] + FLOOR_SLACK))
+        z = pset.names.index("root_z")
+        np.testing.assert_allclose(J[:, z], 1.0, atol=1e-9)  # raising the root raises the feet
+
+
+def test_a_start_pose_below_z_0_lowers_the_floor(body_model):
+    """A hand-written settings file may put the floor elsewhere: the start pose's feet are
+    never through it."""
+    pset = resolve(body_model, "full")
+    tracker = Tracker(body_model, pset, fps=30)
+    q = body_model.qpos_from_named({"root_z": 0.80}, degrees=True)  # feet 15 cm below z = 0
+    tracker.begin()
+    tracker._history += [q.copy()] * 3
+    h, _ = tracker._floor_rows(body_model.kinematics(q), pset.basis(body_model, q), q)
+    assert h.min() == pytest.approx(0.01)  # the slack, as for feet on the floor

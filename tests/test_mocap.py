@@ -347,3 +347,34 @@ def test_a_retargeted_clip_tracks_within_bounds(tmp_path):
     assert ev.frames == 40
     assert ev.joint_rmse < 4.0, ev.summary()
     assert ev.mpjpe < 40.0, ev.summary()
+
+
+def _squat_frames(thigh, shin, n=40, depth=60.0):
+    """A squat down and up again (the ankles stay put, the hips go down and back)."""
+    out = []
+    for a in np.radians(depth * np.sin(np.linspace(0, np.pi, n)) ** 2):
+        f = frame(**{f"{s}{j}__X": np.degrees(v) for s in ("Left", "Right")
+                     for j, v in (("UpLeg", -a), ("Leg", 2 * a), ("Foot", -a))})  # fmt: skip
+        f[1] = 9.0 - (thigh + shin) * (1 - np.cos(a))
+        f[2] = (shin - thigh) * np.sin(a)
+        out.append(f)
+    return out
+
+
+def test_the_floor_holds_a_squatters_feet(body_model, tmp_path):
+    """A side view sees a squatter's height and depth poorly: tracked without the floor prior,
+    the feet sink into the floor; with it (the default), they stay on it."""
+    from mjtrack.run import run_sequence
+    from mjtrack.sequence import Sequence
+    from mjtrack.synth import synthesise
+
+    thigh = shin = 4.0
+    bvh = _with_offsets(BVH, {f"{s}{j}": f"0 -{v} 0" for s in ("Left", "Right")
+                              for j, v in (("Leg", thigh), ("Foot", shin))})  # fmt: skip
+    (tmp_path / "squat.bvh").write_text(bvh_text(_squat_frames(thigh, shin), bvh))
+    seq = Sequence(synthesise(tmp_path / "seq", mocap=tmp_path / "squat.bvh", frames=0))
+    low = {}
+    for floor in (0.0, 2.0):
+        res = run_sequence(seq, params="full", options={"floor": floor})
+        low[floor] = _lowest_sole(body_model, res.arrays["qpos"]).min()
+    assert low[0.0] < -0.03 and low[2.0] > -0.015, low  # m
