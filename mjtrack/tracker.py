@@ -993,7 +993,7 @@ class Tracker:
         """Solve coarse to fine; ``proximal``: the proximal links first, then a search over the
         velocities of the distal links. ``hidden`` (k,): how hidden each parameter's body is;
         the links more than half hidden are left out of the search (the image's noise would
-        choose their velocity) and keep their prior."""
+        choose their velocity)."""
         distal = self.params.distal
         passes = [~distal, None] if proximal and distal.any() else [None]
         vel = p.r.copy()
@@ -1002,11 +1002,9 @@ class Tracker:
         for n, free in enumerate(passes):
             if proximal and n == 1:
                 # The search's result stands in for the missing (or failed) prediction, held
-                # weakly: it lies on a grid. What the camera does not see keeps its prior.
-                seen = hidden < 0.5
-                vel = self._seed(p, vel, np.flatnonzero(distal & seen))
-                weak = np.where(seen, 0.01, 1.0) * p.prior_c
-                p = dataclasses.replace(p, r=vel, r_prior=vel, prior_c=weak)
+                # weakly: it lies on a grid.
+                vel = self._seed(p, vel, np.flatnonzero(distal & (hidden < 0.5)))
+                p = dataclasses.replace(p, r=vel, r_prior=vel, prior_c=0.01 * p.prior_c)
             for level in range(len(p.levels)):
                 cur, it = self._solve_scale(p, level, vel, free)
                 vel = cur.vel

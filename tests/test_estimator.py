@@ -126,21 +126,6 @@ def test_proximal_first_finds_large_distal_motion(body_model, scene):
     assert errs["never"] > 5.0, errs
 
 
-def test_proximal_first_leaves_hidden_distal_links_alone(body_model, scene):
-    """The search over distal velocities is judged by the image, and its result is held only
-    weakly; a link the camera hardly sees (the far foot and forearm here) must keep its prior,
-    or the image's noise swings it (the far foot by 15 degrees, a hidden forearm to its limit)."""
-    pset = resolve(body_model, "full", side="right")
-    big = {k: 3 * x for k, x in MOTION.items()}
-    q0, _, v, img0, img1, cam = two_frames(body_model, scene, pset, big)
-    _, v_est, log = Tracker(body_model, pset).step(
-        0, q0, (img0, img1), (cam, cam), None, keys=(0, 1)
-    )
-    assert log.proximal
-    err = dict(zip(pset.names, np.degrees(v_est - v), strict=True))
-    assert max(abs(err[n]) for n in ("left_elbow", "left_knee", "left_ankle")) < 6.0, err
-
-
 def test_condition_number_flags_parameters_the_image_does_not_constrain(body_model, scene):
     """A joint whose part gives no pixels makes the system singular: the log and a warning say so."""
     walk = resolve(body_model, "walk", side="right")

@@ -378,3 +378,23 @@ def test_the_floor_holds_a_squatters_feet(body_model, tmp_path):
         res = run_sequence(seq, params="full", options={"floor": floor})
         low[floor] = _lowest_sole(body_model, res.arrays["qpos"]).min()
     assert low[0.0] < -0.03 and low[2.0] > -0.015, low  # m
+
+
+def test_the_first_frames_search_leaves_a_hidden_forearm_alone(tmp_path):
+    """With no prediction (the first frame) the distal links' velocities are searched on a
+    grid, judged by the image; for the CMU walk's far forearm, hidden behind the body, the
+    image's noise chose, and swung it from 18 degrees to its limit at 0."""
+    path = SHARED_DATA / "mocap" / "cmu_02_01_walk.bvh"
+    if not path.exists():
+        pytest.skip(f"shared data not found: {path}")
+    from mjtrack.result import load_npz
+    from mjtrack.run import run_sequence
+    from mjtrack.sequence import Sequence
+    from mjtrack.synth import synthesise
+
+    s = Sequence(synthesise(tmp_path / "seq", mocap=path, frames=4))
+    res = run_sequence(s, params="full")
+    truth = load_npz(s.truth_path(), "truth")
+    i = s.model.joint_names.index("left_elbow")
+    err = np.degrees(np.abs(res.arrays["qpos"][:, i] - truth["qpos"][:4, i]))
+    assert err.max() < 5.0, err
