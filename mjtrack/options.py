@@ -181,8 +181,8 @@ class TrackOptions:
     mirror: str = "auto"
     hold_hidden: bool = False
     heading: float = 0.0
-    floor: float = 2.0
     heading_sigma: float = 0.3
+    floor: float = 2.0
     symmetry_sigma: float = 0.1
     anchor: float = 0.5
     silhouette: float = 0.0
