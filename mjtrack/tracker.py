@@ -1063,9 +1063,10 @@ class Tracker:
         maps = self._maps_at(d, cam0)
         samples = self._pick(maps, d, cam0, o.samples, (frame,))
         hidden = self._hidden(maps, d, cam0)
+        hidden_p = hidden[self._param_body]  # how hidden each parameter's body is
         if prediction is not None and o.hold_hidden:
             # A part the camera hardly sees keeps its pose rather than carry its velocity on.
-            r = r * (1.0 - np.clip(2 * hidden[self._param_body] - 1, 0.0, 1.0))
+            r = r * (1.0 - np.clip(2 * hidden_p - 1, 0.0, 1.0))
         anchors = None
         if self._ref is not None:
             anchors = self._visible_anchors(maps, d, cam0, frame)
@@ -1154,7 +1155,7 @@ class Tracker:
         proximal = o.proximal_first == "always" or (
             o.proximal_first == "auto" and prediction is None
         )
-        cur, iters = self._solve(prob, proximal, hidden[self._param_body])
+        cur, iters = self._solve(prob, proximal, hidden_p)
         residual = math.sqrt(cur.loss)
         level = None
         if self._residual_level:  # the running residual level, at least the noise floor
@@ -1165,7 +1166,7 @@ class Tracker:
             and level is not None
             and residual > o.jump * level
         ):
-            alt, it2 = self._solve(prob, True, hidden[self._param_body])
+            alt, it2 = self._solve(prob, True, hidden_p)
             iters += it2
             if alt.data < cur.data:
                 cur, residual, proximal = alt, math.sqrt(alt.loss), True
