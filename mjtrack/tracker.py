@@ -993,7 +993,9 @@ class Tracker:
         """Solve coarse to fine; ``proximal``: the proximal links first, then a search over the
         velocities of the distal links. ``hidden`` (k,): how hidden each parameter's body is;
         the links more than half hidden are left out of the search (the image's noise would
-        choose their velocity)."""
+        choose their velocity), except with silhouette rows, which judge a link by where it
+        meets the person's outline too (on the shared real walk, leaving them out turned the
+        model round where she stops, in one seed of three more)."""
         distal = self.params.distal
         passes = [~distal, None] if proximal and distal.any() else [None]
         vel = p.r.copy()
@@ -1003,7 +1005,8 @@ class Tracker:
             if proximal and n == 1:
                 # The search's result stands in for the missing (or failed) prediction, held
                 # weakly: it lies on a grid.
-                vel = self._seed(p, vel, np.flatnonzero(distal & (hidden < 0.5)))
+                seen = hidden < 0.5 if not self._silhouettes else np.ones_like(distal)
+                vel = self._seed(p, vel, np.flatnonzero(distal & seen))
                 p = dataclasses.replace(p, r=vel, r_prior=vel, prior_c=0.01 * p.prior_c)
             for level in range(len(p.levels)):
                 cur, it = self._solve_scale(p, level, vel, free)
