@@ -476,7 +476,7 @@ class Tracker:
             o.mirror == "auto"
             and len(self._root_xy) == 2
             and 3 < len(hist) <= ANTI_PHASE_TIME * self.fps
-            and not in_place(hist[:, self._root_xy], self.fps)
+            and not self._stays_in_place()
         )
         return ("anti-phase", None) if walks else ("off", None)
 
@@ -550,7 +550,7 @@ class Tracker:
         hist = np.asarray(self._history[-int(2 * self.fps) :])
         return in_place(hist[:, self._root_xy], self.fps)
 
-    def _floor_rows(self, d: mujoco.MjData, basis: np.ndarray, q_t: np.ndarray):
+    def _floor_rows(self, d: mujoco.MjData, basis: np.ndarray):
         """The feet's heights above the floor's lowest allowed level (f,), m, and their
         Jacobians (f, k) in frame t; none without feet or a floor prior.
 
@@ -558,12 +558,11 @@ class Tracker:
         or the start pose's lowest foot point where that is lower (a hand-written settings
         file with its floor elsewhere), less FLOOR_SLACK.
         """
-        m = self.model.model
         if self.options.floor <= 0 or not self._feet or not self._stays_in_place():
             return np.zeros(0), None
-        if self._floor_z is None:
-            start = self._history[0] if self._history else q_t
-            d0 = self.model.kinematics(start, self._data_w)
+        m = self.model.model
+        if self._floor_z is None:  # (a body in place has a history: its start frame first)
+            d0 = self.model.kinematics(self._history[0], self._data_w)
             self._floor_z = min(0.0, float(d0.site_xpos[self._feet, 2].min())) - FLOOR_SLACK
         jac = np.empty((3, m.nv))
         rows = []
@@ -1151,7 +1150,7 @@ class Tracker:
             # runner's 10 cm a frame) starts inside the capture range.
             r = self._initial_translation(d, samples, images, cameras, basis)
         decay = np.where(self.params.angular | o.decay_translation, o.prior_decay, 1.0)
-        floor_h, floor_J = self._floor_rows(d, basis, q_t)
+        floor_h, floor_J = self._floor_rows(d, basis)
         prob = _Problem(q_t, basis, r, decay * r, levels, cam1, (o.lam / self.sigma) ** 2,
                         L, b, c, q_dof, floor_h, floor_J,
                         (o.floor / FLOOR_SIGMA) ** 2)  # fmt: skip

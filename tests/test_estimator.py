@@ -311,7 +311,7 @@ def test_the_floor_holds_a_body_in_place_not_a_walker(body_model, speed, on):
         qt[0] += speed * t / 30
         tracker._history.append(qt)
     d = body_model.kinematics(qt)
-    h, J = tracker._floor_rows(d, pset.basis(body_model, qt), qt)
+    h, J = tracker._floor_rows(d, pset.basis(body_model, qt))
     assert len(h) == (4 if on else 0)
     if on:
         feet = [body_model.site_names.index(f"{s}_{p}") for s in ("left", "right")
@@ -329,5 +329,5 @@ def test_a_start_pose_below_z_0_lowers_the_floor(body_model):
     q = body_model.qpos_from_named({"root_z": 0.80}, degrees=True)  # feet 15 cm below z = 0
     tracker.begin()
     tracker._history += [q.copy()] * 3
-    h, _ = tracker._floor_rows(body_model.kinematics(q), pset.basis(body_model, q), q)
+    h, _ = tracker._floor_rows(body_model.kinematics(q), pset.basis(body_model, q))
     assert h.min() == pytest.approx(0.01)  # the slack, as for feet on the floor
