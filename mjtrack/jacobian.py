@@ -93,12 +93,27 @@ def body_jacobians(m: mujoco.MjModel, d: mujoco.MjData, ids: np.ndarray, basis: 
     return jt, jr
 
 
-def group_rows(bodies: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(body ids, row order, bounds): rows ``order[bounds[i]:bounds[i+1]]`` lie on ``ids[i]``."""
+def group_rows(bodies: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """(body ids, row order, bounds): rows ``order[bounds[i]:bounds[i+1]]`` lie on ``ids[i]``.
+
+    ``order`` is None where the rows are sorted by body already: then the rows
+    ``bounds[i]:bounds[i+1]`` do, a slice (no gather; the tracker sorts its rows so).
+    """
     ids, inverse = np.unique(bodies, return_inverse=True)
-    order = np.argsort(inverse, kind="stable")
-    bounds = np.searchsorted(inverse[order], np.arange(len(ids) + 1))
+    order = None
+    if np.any(inverse[1:] < inverse[:-1]):
+        order = np.argsort(inverse, kind="stable")
+        inverse = inverse[order]
+    bounds = np.searchsorted(inverse, np.arange(len(ids) + 1))
     return ids, order, bounds
+
+
+def group_slices(groups: tuple) -> list:
+    """The rows of each body of :func:`group_rows`' ``groups``: a slice or an index array."""
+    _, order, bounds = groups
+    if order is None:
+        return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    return [order[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
 
 
 def brightness_rows(
@@ -113,8 +128,8 @@ def brightness_rows(
 ) -> np.ndarray:
     """The rows G J of :func:`image_rows` without forming the point Jacobians.
 
-    ``G . (J_t + omega x r) = G . J_t + (r x G) . omega``: per body, two (n, 3) @ (3, k)
-    products. Same arguments as :func:`point_jacobians` and :func:`image_rows`; ``groups``
+    ``G . (J_t + omega x r) = G . J_t + (r x G) . omega``: per body, one (n, 6) @ (6, k)
+    product. Same arguments as :func:`point_jacobians` and :func:`image_rows`; ``groups``
     is :func:`group_rows` of ``bodies``, when the caller keeps it.
     """
     pc = camera.to_camera(points)
@@ -124,14 +139,18 @@ def brightness_rows(
     G = np.stack(
         [f * ex / z, f * ey / z, -(f * pc[:, 0] * ex + f * pc[:, 1] * ey) / (z * z)], axis=1
     )
-    Gw = G @ camera.rotation
-    ids, order, bounds = groups if groups is not None else group_rows(bodies)
-    jt, jr = body_jacobians(m, d, ids, basis)
-    rxG = np.cross(points - d.xpos[bodies], Gw)
+    groups = groups if groups is not None else group_rows(bodies)
+    jt, jr = body_jacobians(m, d, groups[0], basis)
+    J6 = np.concatenate([jt, jr], axis=1)  # (B, 6, k)
+    GG = np.empty((len(points), 6))
+    GG[:, :3] = G @ camera.rotation  # the row vector G in world coordinates
+    r = points - d.xpos[bodies]
+    GG[:, 3] = r[:, 1] * GG[:, 2] - r[:, 2] * GG[:, 1]  # r x G (np.cross is slower here)
+    GG[:, 4] = r[:, 2] * GG[:, 0] - r[:, 0] * GG[:, 2]
+    GG[:, 5] = r[:, 0] * GG[:, 1] - r[:, 1] * GG[:, 0]
     A = np.empty((len(points), basis.shape[1]))
-    for i in range(len(ids)):
-        idx = order[bounds[i] : bounds[i + 1]]
-        A[idx] = Gw[idx] @ jt[i] + rxG[idx] @ jr[i]
+    for i, rows in enumerate(group_slices(groups)):
+        A[rows] = GG[rows] @ J6[i]
     return A
 
 

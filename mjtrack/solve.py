@@ -79,7 +79,7 @@ def solve_step(
     N = Af.T @ Aw + (H if free is None else H[np.ix_(idx, idx)])
     rhs = -(Aw.T @ rho) - g[idx]
     # A tiny ridge keeps parameters with no support (hidden parts, zero prior) at zero step.
-    N[np.diag_indices_from(N)] += 1e-9 * (np.trace(N) / len(idx) + 1e-12)
+    N.flat[:: len(idx) + 1] += 1e-9 * (np.trace(N) / len(idx) + 1e-12)
     try:
         s[idx] = np.linalg.solve(N, rhs)
     except np.linalg.LinAlgError:

@@ -18,6 +18,7 @@ the moved pose: the iteration is Gauss-Newton on the brightness difference.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -28,7 +29,7 @@ import numpy as np
 
 from .camera import Camera
 from .images import bilinear, smoothed_stack
-from .jacobian import brightness_rows, group_rows, point_jacobians
+from .jacobian import brightness_rows, group_rows, group_slices, point_jacobians
 from .maps import RaycastMaps, near_occluder, projected_areas, surface_normals
 from .model import HINGE, SLIDE, BodyModel
 from .options import STAGES, FrameLog, TrackOptions
@@ -100,6 +101,14 @@ class _Samples:
         xmat = data.xmat[self.bodies].reshape(-1, 3, 3)
         return data.xpos[self.bodies] + np.einsum("nij,nj->ni", xmat, self.local), xmat
 
+    def world(self, data: mujoco.MjData, groups: tuple) -> np.ndarray:
+        """The points in the world (N, 3), m, as :meth:`posed`, a body at a time:
+        ``groups`` is :func:`jacobian.group_rows` of the bodies."""
+        out = np.empty((len(self), 3))
+        for b, rows in zip(groups[0], group_slices(groups), strict=True):
+            out[rows] = self.local[rows] @ data.xmat[b].reshape(3, 3).T + data.xpos[b]
+        return out
+
     def subset(self, idx) -> _Samples:
         return _Samples(*(getattr(self, f.name)[idx] for f in dataclasses.fields(self)))
 
@@ -145,6 +154,7 @@ class _Level:
     @classmethod
     def make(cls, samples, template, stack1, eq_w, stride, stack_sil=None):
         idx = np.arange(0, len(samples), stride)
+        idx = idx[np.argsort(samples.bodies[idx], kind="stable")]  # a body's rows together
         sub = samples.subset(idx)
         kinds = tuple((k, sub.kind == k) for k in (0, 1, 2, 3) if np.any(sub.kind == k))
         anchor = sub.kind == 1
@@ -175,13 +185,19 @@ class _Problem:
     floor_J: np.ndarray | None = None
     floor_c: float = 0.0
 
+    @functools.cached_property
+    def _pose_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The pose priors as ``e = LP . vel + e0`` (LP, e0) and their Hessian, once."""
+        LP = self.pose_L @ self.basis
+        e0 = self.pose_L @ self.q_dof - self.pose_b
+        return LP, e0, np.diag(self.prior_c) + LP.T @ (self.pose_c[:, None] * LP)
+
     def prior(self, vel: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """Prior energy at ``vel``, its Hessian (k, k) and half-gradient (k,)."""
         d = vel - self.r_prior
-        LP = self.pose_L @ self.basis
-        e = self.pose_L @ self.q_dof + LP @ vel - self.pose_b
+        LP, e0, H = self._pose_terms
+        e = LP @ vel + e0
         energy = float(np.sum(self.prior_c * d * d) + np.sum(self.pose_c * e * e))
-        H = np.diag(self.prior_c) + LP.T @ (self.pose_c[:, None] * LP)
         g = self.prior_c * d + LP.T @ (self.pose_c * e)
         if self.floor_c > 0 and len(self.floor_h):
             h = self.floor_h + self.floor_J @ vel
@@ -885,17 +901,20 @@ class Tracker:
             del self._stack_cache[ck]
 
     # ------------------------------------------------------------------ stage 4: solve
-    def _warp(self, q_t: np.ndarray, vel: np.ndarray, samples: _Samples):
-        """Pose q_t moved by parameter velocity ``vel``; world points of the samples there."""
+    def _warp(self, q_t: np.ndarray, vel: np.ndarray, samples: _Samples, groups=None):
+        """Pose q_t moved by parameter velocity ``vel``; world points of the samples there
+        (``groups``: :func:`jacobian.group_rows` of their bodies, where known)."""
         q = q_t.copy()
         mujoco.mj_integratePos(self.model.model, q, self.params.step(self.model, q_t, vel), 1.0)
         d = self.model.kinematics(q, self._data_w)
-        return d, samples.posed(d)[0]
+        if groups is None:
+            groups = group_rows(samples.bodies)
+        return d, samples.world(d, groups)
 
     def _evaluate(self, p: _Problem, level: int, vel: np.ndarray, scale: float | None = None):
         """Residuals at ``vel`` on scale ``level``: an _Eval with the robust objective."""
         lv = p.levels[level]
-        d, points = self._warp(p.q_t, vel, lv.samples)
+        d, points = self._warp(p.q_t, vel, lv.samples, lv.groups)
         uv1 = p.cam1.project(points)
         val, valid = bilinear(lv.stack1, uv1)
         if lv.stack_sil is not None and lv.outline.any():
