@@ -90,16 +90,19 @@ class Sequence:
         self.q0 = self.model.qpos_from_named(
             s.get("pose", {}), degrees=True, where=f"{where}: [pose]"
         )
-        bad = self.model.out_of_range(self.q0)
+        # A value at a range limit, written rounded (``mjtrack init`` writes 3 decimals), may
+        # lie past it by a hair: within a hundredth of a degree it is taken as the limit.
+        bad = self.model.out_of_range(self.q0, tol=math.radians(0.01))
         if bad:
             m = self.model.model
             j = self.model.joint_id(bad[0])
             lo, hi = (math.degrees(x) for x in m.jnt_range[j])
             v = math.degrees(self.q0[m.jnt_qposadr[j]])
             raise MjtrackError(
-                f"{where}: [pose] {bad[0]} = {v:.4g} degrees is outside its range "
-                f"[{lo:.4g}, {hi:.4g}]"
+                f"{where}: [pose] {bad[0]} = {v:.6g} degrees is outside its range "
+                f"[{lo:.6g}, {hi:.6g}]"
             )
+        self.model.clip_to_range(self.q0)
 
     def _body_model(self) -> BodyModel:
         body = self.settings.get("body", {})

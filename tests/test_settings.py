@@ -82,3 +82,26 @@ def test_mistakes_found_with_the_model_and_frames(tmp_path, synth_seq, edit, mes
     with pytest.raises(MjtrackError, match=None) as exc:
         Sequence(seq)
     assert message in str(exc.value)
+
+
+def test_pose_at_a_range_limit_written_rounded_loads_clipped(tmp_path, synth_seq):
+    # mjtrack init writes joint values to 3 decimals of a degree: one at its range limit may
+    # come back a hair past it; that is the limit, while a value past it by more is an error.
+    import math
+    import shutil
+
+    seq = tmp_path / "seq"
+    shutil.copytree(synth_seq("walk", frames=4, size=(160, 120)), seq)
+    lo = Sequence(seq).model.model.joint("right_hip_flex").range[0]
+    past = math.degrees(lo) - 0.0009
+    (seq / "sequence.toml").write_text(
+        GOOD.replace("right_knee = 10", f"right_knee = 10\nright_hip_flex = {past:.4f}")
+    )
+    s = Sequence(seq)
+    adr = s.model.model.joint("right_hip_flex").qposadr[0]
+    assert s.q0[adr] == pytest.approx(lo, abs=1e-12)
+    (seq / "sequence.toml").write_text(
+        GOOD.replace("right_knee = 10", f"right_knee = 10\nright_hip_flex = {past - 0.1:.4f}")
+    )
+    with pytest.raises(MjtrackError, match="right_hip_flex = .* degrees is outside its range"):
+        Sequence(seq)
