@@ -89,9 +89,10 @@ class TrackOptions:
         elbows) mirrored about the start pose: far plus near as in the start frame) or
         "none".
     heading, heading_sigma : float
-        The prior that turns the body to face along the way it has moved over the last half
-        second, forwards or backwards (lambda in grey levels, sigma in rad; see
-        :meth:`Tracker._pose_priors`); 0 for none. ``mjtrack init`` writes 4 for real video.
+        The prior that turns the body to face along the way it has moved lately (through
+        stops and reversals), forwards or backwards (lambda in grey levels, sigma in rad; see
+        :meth:`Tracker._pose_priors` and ``Tracker._travel_axis``); 0 for none.
+        ``mjtrack init`` writes 4 for real video.
     floor : float
         The prior that keeps the feet (their heel and toe sites) out of the floor while the
         body stays in place (standing up, squatting, jumping: see

@@ -61,6 +61,8 @@ ANCHOR_TURN = 0.35
 FACING_MIN = 0.3
 #: The travel direction of the heading prior is the root's over this many seconds.
 TRAVEL_TIME = 0.5
+#: ... over windows ending in the last this many seconds (see Tracker._travel_axis).
+HEADING_HOLD = 2.0
 #: Grid step (pixels) of the silhouette refinement's overlap score.
 REFINE_STRIDE = 3
 #: Distances from the person's pixels count up to this, pixels.
@@ -588,16 +590,32 @@ class Tracker:
         return d.site_xpos[self._feet, 2] - self._floor_z, np.array(rows)
 
     def _travel_axis(self) -> float | None:
-        """The direction (rad, world yaw; modulo pi is what counts) the root has moved along
-        over the last TRAVEL_TIME seconds; None when it moved slower than IN_PLACE_SPEED (a
-        stop, a reversal), or when the yaw is not tracked."""
+        """The axis (rad, world yaw, modulo pi) the root has travelled along lately, or None.
+
+        The axial mean of its displacements over TRAVEL_TIME seconds, for windows ending in
+        the last HEADING_HOLD seconds, each weighted by its length squared and by its age
+        (halving each TRAVEL_TIME * ln 2): a walk's strides outweigh the small moves of a
+        stop, and a reversal (forwards, then backwards) keeps its axis. So a root that drifts
+        in depth while the person stands, which a single camera sees poorly, does not turn
+        the body to face the camera. None when the root moved slower than IN_PLACE_SPEED
+        throughout (standing), when the windows disagree (no one axis), or when the yaw is
+        not tracked."""
         k = max(2, int(round(TRAVEL_TIME * self.fps)))
         if self._yaw_dof is None or len(self._root_xy) < 2 or len(self._history) <= k:
             return None
-        d = self._history[-1][self._root_xy] - self._history[-1 - k][self._root_xy]
-        if np.hypot(*d) * self.fps / k < IN_PLACE_SPEED:
+        n = k + 1 + int(round(HEADING_HOLD * self.fps))
+        xy = np.asarray(self._history[-n:])[:, self._root_xy]
+        d = xy[k:] - xy[:-k]  # displacements over k frames, the latest last
+        length2 = np.sum(d * d, axis=1)
+        if np.sqrt(length2.max()) * self.fps / k < IN_PLACE_SPEED:
             return None
-        return math.atan2(d[1], d[0])
+        age = np.arange(len(d))[::-1] / self.fps
+        w = length2 * np.exp(-age / TRAVEL_TIME)
+        two = 2 * np.arctan2(d[:, 1], d[:, 0])
+        c, s = float(np.sum(w * np.cos(two))), float(np.sum(w * np.sin(two)))
+        if math.hypot(c, s) < 0.5 * float(w.sum()):
+            return None
+        return 0.5 * math.atan2(s, c)
 
     def _limb_radius(self) -> float:
         """Median capsule radius of the tracked bodies' geoms, m (for the smoothing scale)."""

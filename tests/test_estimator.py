@@ -243,10 +243,15 @@ def test_silhouette_refinement_moves_a_misplaced_limb_back_onto_the_person(body_
 @pytest.mark.parametrize(("yaw", "target"), [(150.0, 180.0), (30.0, 0.0), (-100.0, -180.0)])
 def test_the_heading_prior_turns_the_body_along_the_way_it_goes(body_model, yaw, target):
     """A body that has moved along +x at 1.2 m/s is pulled to face +x or -x, whichever is
-    nearer (people walk forwards, and sometimes backwards, but not sideways); once it stops,
-    there is no way to face; with the option off there is no pull at all."""
+    nearer (people walk forwards, and sometimes backwards, but not sideways). Through a stop,
+    even one where the root drifts 30 cm in depth (as a single camera's estimate does), and a
+    reversal, the walk's axis holds; after standing for longer than HEADING_HOLD there is no
+    way to face; with the option off there is no pull at all."""
+    from mjtrack.tracker import HEADING_HOLD
+
     m = body_model.model
     x = m.jnt_qposadr[body_model.joint_id("root_x")]
+    y = m.jnt_qposadr[body_model.joint_id("root_y")]
     dof = m.jnt_dofadr[body_model.joint_id("root_yaw")]
     q = body_model.qpos_from_named({"root_z": 0.9, "root_yaw": yaw}, degrees=True)
 
@@ -254,19 +259,31 @@ def test_the_heading_prior_turns_the_body_along_the_way_it_goes(body_model, yaw,
         L, b, _, _, _ = tracker._pose_priors(tracker._history[-1], np.zeros(m.nbody))
         return [math.degrees(t) for row, t in zip(L, b, strict=True) if row[dof] == 1.0]
 
+    def then(tracker, n, vx, vy):  # n more frames at (vx, vy) m/s
+        for _ in range(n):
+            tracker._history.append(tracker._history[-1].copy())
+            tracker._history[-1][x] += vx / 30
+            tracker._history[-1][y] += vy / 30
+
     for heading in (4.0, 0.0):
         tracker = Tracker(body_model, resolve(body_model, "full"), fps=30,
                           options=TrackOptions(heading=heading))  # fmt: skip
-        for i in range(20):  # 0.67 s along +x
-            tracker._history.append(q.copy())
-            tracker._history[-1][x] = 1.2 * i / 30
+        tracker._history.append(q.copy())
+        then(tracker, 40, 1.2, 0.0)  # 1.3 s along +x
         moving = yaw_targets(tracker)
-        tracker._history += [tracker._history[-1].copy() for _ in range(20)]  # then it stops
+        then(tracker, 15, 0.0, 0.6)  # a stop, the root drifting 30 cm in depth in 0.5 s
         stopped = yaw_targets(tracker)
+        then(tracker, 20, -0.8, 0.0)  # back along -x
+        back = yaw_targets(tracker)
+        then(tracker, int(HEADING_HOLD * 30) + 20, 0.0, 0.0)  # standing
+        standing = yaw_targets(tracker)
         if heading:
-            assert moving == pytest.approx([target]) and stopped == []
+            assert moving == pytest.approx([target])
+            assert stopped == pytest.approx([target], abs=10.0)  # the drift: 90 degrees off
+            assert back == pytest.approx([target], abs=5.0)
+            assert standing == []
         else:
-            assert moving == stopped == []
+            assert moving == stopped == back == standing == []
 
 
 def test_the_floor_prior_is_one_sided_and_its_gradient_is_exact():
