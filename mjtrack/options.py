@@ -141,6 +141,10 @@ class TrackOptions:
         this fraction more or less foreshortened than in the start frame (a turned face looks
         different);
         0 keeps every anchor (``mjtrack init`` writes 0 for real video).
+    reacquire : bool
+        Where a knee or elbow comes back into view after being hidden, search its angle for
+        where its anchors (the start frame's appearance) match best (see
+        :meth:`Tracker._reacquire`); needs ``anchor`` on.
     seed_step, seed_range : float, int
         The grid tried for each distal link's velocity when the start is poor: ``seed_range``
         steps of ``seed_step`` rad per frame either side of the estimate.
@@ -196,6 +200,7 @@ class TrackOptions:
     anchor_samples: int = 1000
     anchor_depth_tol: float = 0.02
     anchor_squeeze: float = 0.2
+    reacquire: bool = True
     seed_step: float = 0.06
     seed_range: int = 8
     seed: int = 0

@@ -63,6 +63,21 @@ FACING_MIN = 0.3
 TRAVEL_TIME = 0.5
 #: ... over windows ending in the last this many seconds (see Tracker._travel_axis).
 HEADING_HOLD = 2.0
+#: A knee or elbow comes back into view when its link was more hidden than REAPPEAR[0] in
+#: frame t-1 and is less than REAPPEAR[1] in frame t (by the model's pose).
+REAPPEAR = (0.5, 0.4)
+#: The re-acquisition search (see Tracker._reacquire): offsets up to this (rad) either side,
+#: in REACQUIRE_STEP steps; an angle more than a step away must show the link's start-frame
+#: print with a correlation higher by REACQUIRE_GAIN than the current angle and its
+#: neighbours, and at least REACQUIRE_NCC, on at least REACQUIRE_POINTS points, at the scale
+#: REACQUIRE_LEVEL (-1: the finest; the print's correlation peaks sharply, and at the
+#: coarsest scale the corner walk gained nothing).
+REACQUIRE_RANGE = 0.7
+REACQUIRE_STEP = 0.07
+REACQUIRE_GAIN = 0.2
+REACQUIRE_NCC = 0.5
+REACQUIRE_POINTS = 15
+REACQUIRE_LEVEL = -1
 #: Grid step (pixels) of the silhouette refinement's overlap score.
 REFINE_STRIDE = 3
 #: Distances from the person's pixels count up to this, pixels.
@@ -310,6 +325,13 @@ class Tracker:
         self._param_body = np.array(
             [int(m.dof_bodyid[dof]) if dof >= 0 else pelvis for dof in params._dofs], int
         )
+        # The links re-acquired when they come back into view: knees and elbows (a foot shows
+        # too few points to judge by).
+        self._reacquirable = np.array([n.endswith(("knee", "elbow")) for n in params.names])
+        # Each body and the bodies below it (a link moves them all).
+        self._subtree = [
+            [c for c in range(m.nbody) if self._below(m, c, b)] for b in range(m.nbody)
+        ]
         self._stack_cache: dict = {}
         self._feet = [i for i, n in enumerate(model.site_names) if n.endswith(("_heel", "_toe"))]
         self._floor_z: float | None = None
@@ -337,9 +359,17 @@ class Tracker:
         self.begin()
         self._warned_cond = False
 
+    @staticmethod
+    def _below(m: mujoco.MjModel, body: int, top: int) -> bool:
+        """Whether ``body`` is ``top`` or lies below it in the kinematic tree."""
+        while body > 0 and body != top:
+            body = int(m.body_parentid[body])
+        return body == top
+
     def begin(self, image=None, q=None, camera=None) -> None:
         """Start a run: forget the last run's history; remember the start frame's appearance."""
         self._ref = None
+        self._prev_hidden: np.ndarray | None = None
         self._residual_level: list[float] = []
         self._history: list[np.ndarray] = []
         self.lost = False
@@ -1050,6 +1080,83 @@ class Tracker:
                 total += it
         return cur, total
 
+    def _print_match(self, q: np.ndarray, rows: np.ndarray, camera: Camera, stack, ref_values):
+        """How well frame t+1 (``stack``, smoothed) shows the start frame's print of the anchor
+        points ``rows`` (of ``self._ref``) at pose ``q``: their normalised cross-correlation
+        over the points the camera sees there, and how many it sees."""
+        d = self.model.kinematics(q, self._data_w)
+        maps = self._render_maps(d, camera)
+        ref = self._ref.subset(rows)
+        world = ref.posed(d)[0]
+        uv = camera.project(world)
+        z = camera.to_camera(world)[:, 2]
+        seen_body, seen_depth = maps.lookup(uv)
+        ok = (seen_body == ref.bodies) & (np.abs(seen_depth - z) < self.options.anchor_depth_tol)
+        n = int(ok.sum())
+        if n < REACQUIRE_POINTS:
+            return -1.0, n
+        a = ref_values[rows][ok]
+        b = bilinear(stack, uv[ok])[0][:, 0]
+        a, b = a - a.mean(), b - b.mean()
+        return float(np.sum(a * b) / (np.sqrt(np.sum(a * a) * np.sum(b * b)) + 1e-9)), n
+
+    def _reacquire(self, p: _Problem, cur: _Eval, params: np.ndarray) -> tuple[_Eval, int]:
+        """Find links that come back into view where the start frame's appearance says.
+
+        While a link is hidden (a far shin behind the near one), nothing in the image moves
+        it, and it comes out where the person's is not. There the frame-to-frame rows cannot
+        put it right: their templates are sampled where the model is, so they hold it there.
+        For each of ``params`` (the angles of the links that came back), try offsets on a grid
+        and score each by how well frame t+1 shows the start frame's print of the link and
+        the links below it, at scale REACQUIRE_LEVEL, over the points the camera sees there (see
+        :meth:`_print_match`). Where one beats the current angle and its neighbours by
+        REACQUIRE_GAIN in correlation, solve again from it, without the frame-t rows of the
+        moved links.
+        Returns ``cur`` itself (and 0 iterations) when no link moved.
+        """
+        lvr = p.levels[REACQUIRE_LEVEL]
+        sigma = self._sigmas(p.cam1, float(np.median(lvr.samples.depth)))[REACQUIRE_LEVEL]
+        ref_uv = self._ref.uv
+        ref_values = self._stack("ref", self._ref_image, sigma)[
+            ref_uv[:, 1].astype(int), ref_uv[:, 0].astype(int), 0
+        ]
+        m = self.model.model
+        vel = cur.vel.copy()
+        moved = []
+        grid = np.arange(-REACQUIRE_RANGE, REACQUIRE_RANGE + 1e-9, REACQUIRE_STEP)
+        for i in params:
+            bodies = self._subtree[self._param_body[i]]
+            rows = np.flatnonzero(np.isin(self._ref.bodies, bodies))
+            scores = []
+            for off in grid:
+                trial = vel.copy()
+                trial[i] += off
+                q = p.q_t.copy()
+                mujoco.mj_integratePos(m, q, self.params.step(self.model, p.q_t, trial), 1.0)
+                self.model.clip_to_range(q)
+                scores.append(self._print_match(q, rows, p.cam1, lvr.stack1, ref_values)[0])
+            # The print's correlation peaks sharply: a step or so off is the solve's to mend.
+            scores = np.array(scores)
+            near = np.abs(grid) <= 1.5 * REACQUIRE_STEP
+            best = int(np.argmax(np.where(near, -np.inf, scores)))
+            if scores[best] > max(scores[near].max() + REACQUIRE_GAIN, REACQUIRE_NCC):
+                vel[i] += grid[best]
+                moved.extend(bodies)
+        if not moved:
+            return cur, 0
+        levels = []
+        for lv in p.levels:
+            frame_rows = (lv.samples.kind == 0) & np.isin(lv.samples.bodies, moved)
+            levels.append(dataclasses.replace(lv, eq_w=np.where(frame_rows, 0.0, lv.eq_w)))
+        r_prior = np.where(vel != cur.vel, vel, p.r_prior)
+        p = dataclasses.replace(p, levels=levels, r=vel, r_prior=r_prior)
+        total = 0
+        for level in range(len(p.levels)):
+            cur, it = self._solve_scale(p, level, vel, None)
+            vel = cur.vel
+            total += it
+        return cur, total
+
     # ------------------------------------------------------------------ one frame
     def step(
         self,
@@ -1209,6 +1316,14 @@ class Tracker:
             iters += it2
             if alt.data < cur.data:
                 cur, residual, proximal = alt, math.sqrt(alt.loss), True
+        if o.reacquire and anchors is not None and self._prev_hidden is not None:
+            back = self._reacquirable & (self._prev_hidden[self._param_body] > REAPPEAR[0])
+            back &= hidden_p < REAPPEAR[1]
+            if back.any():
+                cur, it3 = self._reacquire(prob, cur, np.flatnonzero(back))
+                iters += it3
+                residual = math.sqrt(cur.loss)
+        self._prev_hidden = hidden
         vel = cur.vel
         cond = float("inf")
         if cur.rows is not None:

@@ -126,6 +126,29 @@ def test_proximal_first_finds_large_distal_motion(body_model, scene):
     assert errs["never"] > 5.0, errs
 
 
+@pytest.mark.parametrize("reacquire", [True, False])
+def test_a_link_back_in_view_is_found_where_its_start_print_is(body_model, scene, reacquire):
+    """A shin that comes out from behind the other leg 25 degrees off: the frame-to-frame rows
+    sample the image where the model has it, so they hold it there; the re-acquisition
+    search finds the angle where frame t+1 shows the start frame's print of it."""
+    pset = resolve(body_model, "walk", side="right")
+    render, cam = scene
+    q0, _, _, img0, _, _ = two_frames(body_model, scene, pset, {})
+    knee = body_model.model.joint("right_knee").qposadr[0]
+    wrong = q0.copy()
+    wrong[knee] += math.radians(25)
+    tracker = Tracker(body_model, pset, options=TrackOptions(reacquire=reacquire))
+    tracker.begin(img0, q0, cam)  # the start frame, aligned
+    tracker._prev_hidden = np.ones(body_model.model.nbody)  # every link was hidden
+    zero = np.zeros(len(pset))
+    q1, _, _ = tracker.step(1, wrong, (img0, img0), (cam, cam), zero, keys=(0, 0))
+    err = abs(math.degrees(q1[knee] - q0[knee]))
+    if reacquire:
+        assert err < 4.0, err
+    else:
+        assert err > 15.0, err
+
+
 def test_condition_number_flags_parameters_the_image_does_not_constrain(body_model, scene):
     """A joint whose part gives no pixels makes the system singular: the log and a warning say so."""
     walk = resolve(body_model, "walk", side="right")
