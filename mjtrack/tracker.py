@@ -387,6 +387,7 @@ class Tracker:
             "lost": np.bool_(self.lost),
             "low_support": np.int64(self._low_support),
             "warned_cond": np.bool_(self._warned_cond),
+            "prev_hidden": np.zeros(0) if self._prev_hidden is None else self._prev_hidden,
         }
 
     def restore(self, state: dict) -> None:
@@ -396,6 +397,8 @@ class Tracker:
         self.lost = bool(state["lost"])
         self._low_support = int(state["low_support"])
         self._warned_cond = bool(state["warned_cond"])
+        hidden = np.asarray(state.get("prev_hidden", np.zeros(0)), float)
+        self._prev_hidden = hidden if hidden.size else None
         self._floor_z = None
 
     def _initial_translation(self, d, samples, images, cameras, basis) -> np.ndarray:
