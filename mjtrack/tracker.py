@@ -1130,6 +1130,8 @@ class Tracker:
         for i in params:
             bodies = self._subtree[self._param_body[i]]
             rows = np.flatnonzero(np.isin(self._ref.bodies, bodies))
+            if len(rows) < REACQUIRE_POINTS:  # the start frame hardly showed it
+                continue
             scores = []
             for off in grid:
                 trial = vel.copy()
