@@ -49,9 +49,10 @@ def smoothed_stack(gray: np.ndarray, sigma: float) -> np.ndarray:
         Channels: brightness E, dE/du and dE/dv (grey levels per pixel), central differences.
     """
     e = cv2.GaussianBlur(gray, (0, 0), sigma, borderType=cv2.BORDER_REFLECT) if sigma > 0 else gray
+    e = np.asarray(e, np.float32)
     gx = cv2.Sobel(e, cv2.CV_32F, 1, 0, ksize=1, scale=0.5, borderType=cv2.BORDER_REFLECT)
     gy = cv2.Sobel(e, cv2.CV_32F, 0, 1, ksize=1, scale=0.5, borderType=cv2.BORDER_REFLECT)
-    return np.ascontiguousarray(np.dstack([e, gx, gy]))
+    return cv2.merge([e, gx, gy])  # one interleaving pass (np.dstack takes twice as long)
 
 
 def bilinear(stack: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
