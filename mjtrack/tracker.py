@@ -167,9 +167,10 @@ class _Level:
     outline: np.ndarray  # (N,) bool: outline rows, which sample the silhouette's distance field
     contour: np.ndarray  # (N,) bool: contour rows (see Tracker._contour)
     stack_sil: np.ndarray | None  # frame t+1's signed distance to the person, smoothed
+    sigma: float  # the smoothing of stack1 (and of the templates), pixels
 
     @classmethod
-    def make(cls, samples, template, stack1, eq_w, stride, stack_sil=None):
+    def make(cls, samples, template, stack1, eq_w, stride, sigma, stack_sil=None):
         idx = np.arange(0, len(samples), stride)
         idx = idx[np.argsort(samples.bodies[idx], kind="stable")]  # a body's rows together
         sub = samples.subset(idx)
@@ -177,7 +178,7 @@ class _Level:
         anchor = sub.kind == 1
         parts = np.unique(sub.groups[anchor], return_inverse=True)[1]
         return cls(sub, template[idx], stack1, eq_w[idx], anchor, kinds, group_rows(sub.bodies),
-                   parts, sub.kind == 2, sub.kind == 3, stack_sil)  # fmt: skip
+                   parts, sub.kind == 2, sub.kind == 3, stack_sil, sigma)  # fmt: skip
 
 
 @dataclasses.dataclass
@@ -952,12 +953,16 @@ class Tracker:
             del self._stack_cache[ck]
 
     # ------------------------------------------------------------------ stage 4: solve
+    def _moved(self, q_t: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """Pose q_t moved by parameter velocity ``vel`` (``mj_integratePos``; not clipped)."""
+        q = q_t.copy()
+        mujoco.mj_integratePos(self.model.model, q, self.params.step(self.model, q_t, vel), 1.0)
+        return q
+
     def _warp(self, q_t: np.ndarray, vel: np.ndarray, samples: _Samples, groups=None):
         """Pose q_t moved by parameter velocity ``vel``; world points of the samples there
         (``groups``: :func:`jacobian.group_rows` of their bodies, where known)."""
-        q = q_t.copy()
-        mujoco.mj_integratePos(self.model.model, q, self.params.step(self.model, q_t, vel), 1.0)
-        d = self.model.kinematics(q, self._data_w)
+        d = self.model.kinematics(self._moved(q_t, vel), self._data_w)
         if groups is None:
             groups = group_rows(samples.bodies)
         return d, samples.world(d, groups)
@@ -1077,10 +1082,19 @@ class Tracker:
                 seen = hidden < 0.5 if not self._silhouettes else np.ones_like(distal)
                 vel = self._seed(p, vel, np.flatnonzero(distal & seen))
                 p = dataclasses.replace(p, r=vel, r_prior=vel, prior_c=0.01 * p.prior_c)
-            for level in range(len(p.levels)):
-                cur, it = self._solve_scale(p, level, vel, free)
-                vel = cur.vel
-                total += it
+            cur, it = self._coarse_to_fine(p, vel, free)
+            vel = cur.vel
+            total += it
+        return cur, total
+
+    def _coarse_to_fine(self, p: _Problem, vel: np.ndarray, free) -> tuple[_Eval, int]:
+        """:meth:`_solve_scale` at each scale in turn, coarse to fine, each starting where the
+        last ended; the last scale's estimate and the iterations over all."""
+        total = 0
+        for level in range(len(p.levels)):
+            cur, it = self._solve_scale(p, level, vel, free)
+            vel = cur.vel
+            total += it
         return cur, total
 
     def _print_match(self, q: np.ndarray, rows: np.ndarray, camera: Camera, stack, ref_values):
@@ -1118,12 +1132,10 @@ class Tracker:
         Returns ``cur`` itself (and 0 iterations) when no link moved.
         """
         lvr = p.levels[REACQUIRE_LEVEL]
-        sigma = self._sigmas(p.cam1, float(np.median(lvr.samples.depth)))[REACQUIRE_LEVEL]
         ref_uv = self._ref.uv
-        ref_values = self._stack("ref", self._ref_image, sigma)[
+        ref_values = self._stack("ref", self._ref_image, lvr.sigma)[
             ref_uv[:, 1].astype(int), ref_uv[:, 0].astype(int), 0
         ]
-        m = self.model.model
         vel = cur.vel.copy()
         moved = []
         grid = np.arange(-REACQUIRE_RANGE, REACQUIRE_RANGE + 1e-9, REACQUIRE_STEP)
@@ -1136,8 +1148,7 @@ class Tracker:
             for off in grid:
                 trial = vel.copy()
                 trial[i] += off
-                q = p.q_t.copy()
-                mujoco.mj_integratePos(m, q, self.params.step(self.model, p.q_t, trial), 1.0)
+                q = self._moved(p.q_t, trial)
                 self.model.clip_to_range(q)
                 scores.append(self._print_match(q, rows, p.cam1, lvr.stack1, ref_values)[0])
             # The print's correlation peaks sharply: a step or so off is the solve's to mend.
@@ -1155,12 +1166,7 @@ class Tracker:
             levels.append(dataclasses.replace(lv, eq_w=np.where(frame_rows, 0.0, lv.eq_w)))
         r_prior = np.where(vel != cur.vel, vel, p.r_prior)
         p = dataclasses.replace(p, levels=levels, r=vel, r_prior=r_prior)
-        total = 0
-        for level in range(len(p.levels)):
-            cur, it = self._solve_scale(p, level, vel, None)
-            vel = cur.vel
-            total += it
-        return cur, total
+        return self._coarse_to_fine(p, vel, None)
 
     # ------------------------------------------------------------------ one frame
     def step(
@@ -1226,10 +1232,7 @@ class Tracker:
         n = len(samples)
         if n < max(3 * k, 20):
             self.lost = True
-            q_next = q_t.copy()
-            mujoco.mj_integratePos(
-                self.model.model, q_next, self.params.step(self.model, q_t, r), 1.0
-            )
+            q_next = self._moved(q_t, r)
             self.model.clip_to_range(q_next)
             log = FrameLog(
                 frame if next_frame is None else next_frame,
@@ -1288,9 +1291,17 @@ class Tracker:
         samples = samples.subset(order)
         levels = [
             _Level.make(
-                samples, t[order], s1, eq_w[order], o.coarse_stride ** (len(sigmas) - 1 - i), sil
+                samples,
+                t[order],
+                s1,
+                eq_w[order],
+                o.coarse_stride ** (len(sigmas) - 1 - i),
+                sigma,
+                sil,
             )  # fmt: skip
-            for i, (t, s1, sil) in enumerate(zip(templates, stacks1, stacks_sil, strict=True))
+            for i, (t, s1, sil, sigma) in enumerate(
+                zip(templates, stacks1, stacks_sil, sigmas, strict=True)
+            )
         ]
         L, b, c, q_dof, symmetry = self._pose_priors(q_t, hidden)
         if prediction is None and o.predict:
@@ -1344,10 +1355,7 @@ class Tracker:
         t3 = time.perf_counter()
         stages["solve"] = t3 - t2
         # 5. integrate
-        q_next = q_t.copy()
-        mujoco.mj_integratePos(
-            self.model.model, q_next, self.params.step(self.model, q_t, vel), 1.0
-        )
+        q_next = self._moved(q_t, vel)
         pushed = self.model.range_excess(q_next) > o.range_slack
         clipped = self.model.clip_to_range(q_next)
         if clipped:  # the velocity that was really applied
