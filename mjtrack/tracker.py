@@ -63,8 +63,9 @@ FACING_MIN = 0.3
 TRAVEL_TIME = 0.5
 #: ... over windows ending in the last this many seconds (see Tracker._travel_axis).
 HEADING_HOLD = 2.0
-#: A knee or elbow comes back into view when its link was more hidden than REAPPEAR[0] in
-#: frame t-1 and is less than REAPPEAR[1] in frame t (by the model's pose).
+#: A knee or elbow comes back into view when its link is less hidden than REAPPEAR[1] in
+#: frame t (by the model's pose) and was more hidden than REAPPEAR[0] in some frame since it
+#: was last under REAPPEAR[1] (a shin may come out over several frames).
 REAPPEAR = (0.5, 0.4)
 #: The re-acquisition search (see Tracker._reacquire): offsets up to this (rad) either side,
 #: in REACQUIRE_STEP steps; an angle more than a step away must show the link's start-frame
@@ -370,7 +371,7 @@ class Tracker:
     def begin(self, image=None, q=None, camera=None) -> None:
         """Start a run: forget the last run's history; remember the start frame's appearance."""
         self._ref = None
-        self._prev_hidden: np.ndarray | None = None
+        self._was_hidden = np.zeros(self.model.model.nbody, bool)  # see REAPPEAR
         self._residual_level: list[float] = []
         self._history: list[np.ndarray] = []
         self.lost = False
@@ -388,7 +389,7 @@ class Tracker:
             "lost": np.bool_(self.lost),
             "low_support": np.int64(self._low_support),
             "warned_cond": np.bool_(self._warned_cond),
-            "prev_hidden": np.zeros(0) if self._prev_hidden is None else self._prev_hidden,
+            "was_hidden": self._was_hidden.copy(),
         }
 
     def restore(self, state: dict) -> None:
@@ -398,8 +399,7 @@ class Tracker:
         self.lost = bool(state["lost"])
         self._low_support = int(state["low_support"])
         self._warned_cond = bool(state["warned_cond"])
-        hidden = np.asarray(state.get("prev_hidden", np.zeros(0)), float)
-        self._prev_hidden = hidden if hidden.size else None
+        self._was_hidden = np.array(state.get("was_hidden", self._was_hidden), bool)
         self._floor_z = None
 
     def _initial_translation(self, d, samples, images, cameras, basis) -> np.ndarray:
@@ -1117,6 +1117,13 @@ class Tracker:
         a, b = a - a.mean(), b - b.mean()
         return float(np.sum(a * b) / (np.sqrt(np.sum(a * a) * np.sum(b * b)) + 1e-9)), n
 
+    def _back_in_view(self, hidden: np.ndarray) -> np.ndarray:
+        """(nbody,) bool: the bodies that come back into view in this frame (see REAPPEAR),
+        given how hidden each is, (nbody,); called once a frame."""
+        back = self._was_hidden & (hidden < REAPPEAR[1])
+        self._was_hidden = (self._was_hidden | (hidden > REAPPEAR[0])) & ~back
+        return back
+
     def _reacquire(self, p: _Problem, cur: _Eval, params: np.ndarray) -> tuple[_Eval, int]:
         """Find links that come back into view where the start frame's appearance says.
 
@@ -1332,14 +1339,11 @@ class Tracker:
             iters += it2
             if alt.data < cur.data:
                 cur, residual, proximal = alt, math.sqrt(alt.loss), True
-        if o.reacquire and anchors is not None and self._prev_hidden is not None:
-            back = self._reacquirable & (self._prev_hidden[self._param_body] > REAPPEAR[0])
-            back &= hidden_p < REAPPEAR[1]
-            if back.any():
-                cur, it3 = self._reacquire(prob, cur, np.flatnonzero(back))
-                iters += it3
-                residual = math.sqrt(cur.loss)
-        self._prev_hidden = hidden
+        back = self._reacquirable & self._back_in_view(hidden)[self._param_body]
+        if o.reacquire and anchors is not None and back.any():
+            cur, it3 = self._reacquire(prob, cur, np.flatnonzero(back))
+            iters += it3
+            residual = math.sqrt(cur.loss)
         vel = cur.vel
         cond = float("inf")
         if cur.rows is not None:

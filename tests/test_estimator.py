@@ -139,7 +139,7 @@ def test_a_link_back_in_view_is_found_where_its_start_print_is(body_model, scene
     wrong[knee] += math.radians(25)
     tracker = Tracker(body_model, pset, options=TrackOptions(reacquire=reacquire))
     tracker.begin(img0, q0, cam)  # the start frame, aligned
-    tracker._prev_hidden = np.ones(body_model.model.nbody)  # every link was hidden
+    tracker._was_hidden[:] = True  # every link was hidden
     zero = np.zeros(len(pset))
     q1, _, _ = tracker.step(1, wrong, (img0, img0), (cam, cam), zero, keys=(0, 0))
     err = abs(math.degrees(q1[knee] - q0[knee]))
@@ -147,6 +147,36 @@ def test_a_link_back_in_view_is_found_where_its_start_print_is(body_model, scene
         assert err < 4.0, err
     else:
         assert err > 15.0, err
+
+
+def test_a_link_that_comes_out_over_several_frames_is_back_in_view_once(body_model):
+    """A shin comes out from behind the other leg over a few frames: it is back in view in
+    the frame its hiddenness passes under REAPPEAR[1], however slowly it fell from over
+    REAPPEAR[0]; a link that never was half hidden is never back."""
+    from mjtrack.tracker import REAPPEAR
+
+    tracker = Tracker(body_model, resolve(body_model, "walk", side="right"))
+    tracker.begin()
+    shin, thigh = (body_model.model.body(n).id for n in ("left_shin", "left_thigh"))
+    hidden = np.zeros(body_model.model.nbody)
+    hi, lo = REAPPEAR
+    came_back = []
+    for h in [
+        0.3,
+        hi + 0.1,
+        hi + 0.05,
+        (hi + lo) / 2,
+        lo - 0.05,
+        lo - 0.1,
+        (hi + lo) / 2,
+        lo - 0.1,
+    ]:
+        hidden[shin] = h
+        hidden[thigh] = (hi + lo) / 2
+        back = tracker._back_in_view(hidden)
+        assert not back[thigh]
+        came_back.append(bool(back[shin]))
+    assert came_back == [False, False, False, False, True, False, False, False]
 
 
 def test_condition_number_flags_parameters_the_image_does_not_constrain(body_model, scene):
