@@ -170,7 +170,8 @@ def _walking_direction(masks: dict) -> float:
 #: Body proportions fitted by init: name -> the BodySize fields scaled together.
 SIZE_FACTORS = {
     "trunk girth": ("chest_depth", "chest_width", "pelvis_depth", "pelvis_width"),
-    "limb girth": ("upper_arm_radius", "forearm_radius", "thigh_radius", "shin_radius"),
+    "arm girth": ("upper_arm_radius", "forearm_radius"),
+    "leg girth": ("thigh_radius", "shin_radius"),
     "leg length": ("thigh_length", "shin_length"),
 }
 
