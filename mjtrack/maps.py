@@ -106,6 +106,43 @@ class RaycastMaps:
         self._group = _body_group(model)
         self._geom_body = model.model.geom_bodyid.astype(np.int16)
 
+    def lookup(
+        self, data: mujoco.MjData, camera: Camera, uv: np.ndarray, stride: int = 1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``self(data, camera, stride).lookup(uv)``, casting rays through only the grid points
+        that ``uv`` (N, 2) falls nearest to: body ids (N,) and depths (N,), m."""
+        u0, v0, u1, v1 = _bounding_box(self.model, data, camera)
+        h, w = len(range(v0, v1, stride)), len(range(u0, u1, stride))
+        body = np.full(len(uv), -1, np.int16)
+        depth = np.full(len(uv), np.inf, np.float32)
+        if h == 0 or w == 0:
+            return body, depth
+        j = np.round((np.nan_to_num(uv[:, 0], nan=-1e9) - u0) / stride)
+        i = np.round((np.nan_to_num(uv[:, 1], nan=-1e9) - v0) / stride)
+        inside = np.flatnonzero((i >= 0) & (i < h) & (j >= 0) & (j < w))
+        cells, back = np.unique(i[inside] * w + j[inside], return_inverse=True)
+        pixels = np.stack([u0 + cells % w * stride, v0 + cells // w * stride], axis=1)
+        cell_body, cell_depth = self._cast(data, camera, pixels.astype(float))
+        body[inside], depth[inside] = cell_body[back], cell_depth[back]
+        return body, depth
+
+    def _cast(self, data: mujoco.MjData, camera: Camera, uv: np.ndarray):
+        """Body ids (N,) int16 (-1: none) and camera depths (N,) float32 seen through pixels
+        ``uv`` (N, 2)."""
+        vec = np.ascontiguousarray(camera.rays(uv)).ravel()
+        n = len(uv)
+        geomid = np.empty(n, np.int32)
+        dist = np.empty(n)
+        mujoco.mj_multiRay(
+            self.model.model, data, camera.position, vec, self._group, 1, -1, geomid, dist, None,
+            n, 1e6,
+        )  # fmt: skip
+        hit = geomid >= 0
+        body = np.full(n, -1, np.int16)
+        body[hit] = self._geom_body[geomid[hit]]
+        # The rays have unit camera z, so the distance along them is the camera depth.
+        return body, np.where(hit, dist, np.inf).astype(np.float32)
+
     def __call__(self, data: mujoco.MjData, camera: Camera, stride: int = 1) -> Maps:
         """Maps of the model posed in ``data`` (kinematics done) seen by ``camera``.
 
@@ -126,19 +163,7 @@ class RaycastMaps:
         vv, uu = np.mgrid[v0:v1:stride, u0:u1:stride]
         shape = vv.shape
         uv = np.stack([uu.ravel(), vv.ravel()], axis=1).astype(float)
-        vec = np.ascontiguousarray(camera.rays(uv)).ravel()
-        n = len(uv)
-        geomid = np.empty(n, np.int32)
-        dist = np.empty(n)
-        mujoco.mj_multiRay(
-            self.model.model, data, camera.position, vec, self._group, 1, -1, geomid, dist, None,
-            n, 1e6,
-        )  # fmt: skip
-        hit = geomid >= 0
-        # The rays have unit camera z, so the distance along them is the camera depth.
-        sub_body = np.full(n, -1, np.int16)
-        sub_body[hit] = self._geom_body[geomid[hit]]
-        sub_depth = np.where(hit, dist, np.inf).astype(np.float32)
+        sub_body, sub_depth = self._cast(data, camera, uv)
         if stride > 1:
             return Maps(sub_body.reshape(shape), sub_depth.reshape(shape), u0, v0, stride)
         body[v0:v1, u0:u1] = sub_body.reshape(shape)

@@ -681,11 +681,20 @@ class Tracker:
 
             self._maps = RenderMaps(self.model, camera.width, camera.height)
         if isinstance(self._maps, RaycastMaps):
-            # Rays through every n-th pixel, n growing with the image scale: a person covers
-            # about the same number of grid points at any resolution.
-            stride = self.options.map_stride or max(1, round(camera.focal / 300.0))
-            return self._maps(data, camera, stride)
+            return self._maps(data, camera, self._map_stride(camera))
         return self._maps(data, camera)
+
+    def _map_stride(self, camera: Camera) -> int:
+        """Ray-cast maps have a ray through every n-th pixel, n growing with the image scale:
+        a person covers about the same number of grid points at any resolution."""
+        return self.options.map_stride or max(1, round(camera.focal / 300.0))
+
+    def _seen_at(self, data: mujoco.MjData, camera: Camera, uv: np.ndarray):
+        """``self._render_maps(data, camera).lookup(uv)``; ray-cast maps cast only the rays
+        that the pixels ``uv`` (N, 2) look up."""
+        if isinstance(self._maps, RaycastMaps):
+            return self._maps.lookup(data, camera, uv, self._map_stride(camera))
+        return self._render_maps(data, camera).lookup(uv)
 
     def _some(self, i: np.ndarray, j: np.ndarray, n: int | None, rng_key) -> tuple:
         """At most ``n`` of the grid points (i, j), drawn at random (seeded by ``rng_key``)."""
@@ -1102,12 +1111,11 @@ class Tracker:
         points ``rows`` (of ``self._ref``) at pose ``q``: their normalised cross-correlation
         over the points the camera sees there, and how many it sees."""
         d = self.model.kinematics(q, self._data_w)
-        maps = self._render_maps(d, camera)
         ref = self._ref.subset(rows)
         world = ref.posed(d)[0]
         uv = camera.project(world)
         z = camera.to_camera(world)[:, 2]
-        seen_body, seen_depth = maps.lookup(uv)
+        seen_body, seen_depth = self._seen_at(d, camera, uv)
         ok = (seen_body == ref.bodies) & (np.abs(seen_depth - z) < self.options.anchor_depth_tol)
         n = int(ok.sum())
         if n < REACQUIRE_POINTS:

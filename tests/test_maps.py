@@ -125,6 +125,24 @@ def test_strided_ray_casting_samples_the_full_maps(body_model, posed):
     assert (grid.lookup(np.array([[-50.0, -50.0]]))[0] == -1).all()
 
 
+@pytest.mark.parametrize("stride", [1, 3])
+def test_looking_up_points_casts_the_rays_the_maps_would(body_model, posed, stride):
+    """RaycastMaps.lookup gives what the whole maps' lookup gives, on the model, round it,
+    off the image and at NaN, while it casts a ray only through the grid points looked up."""
+    d, c = posed
+    rc = RaycastMaps(body_model)
+    rng = np.random.default_rng(0)
+    v, u = np.nonzero(rc(d, c).body >= 0)  # half the points about the model
+    near = rng.uniform([u.min() - 5, v.min() - 5], [u.max() + 5, v.max() + 5], (400, 2))
+    uv = np.vstack([near, rng.uniform([-20, -20], [340, 260], (400, 2))])
+    uv[:3] = np.nan
+    expect_body, expect_depth = rc(d, c, stride).lookup(uv)
+    body, depth = rc.lookup(d, c, uv, stride)
+    assert (expect_body >= 0).sum() > 50 and (expect_body < 0).sum() > 50
+    np.testing.assert_array_equal(body, expect_body)
+    np.testing.assert_array_equal(depth, expect_depth)
+
+
 def test_near_occluder_marks_the_part_behind_next_to_the_part_in_front():
     # Body 1 (2 m away) is crossed by body 2 in front (1.5 m) and joins body 3 at its own
     # depth (a joint); the rest is background.
