@@ -904,18 +904,25 @@ class Tracker:
         turn = float(data.qpos[adr] - self._history[0][adr])
         return abs((turn + math.pi) % (2 * math.pi) - math.pi) > ANCHOR_TURN
 
+    def _seen_points(self, points: _Samples, world: np.ndarray, camera: Camera, lookup):
+        """The pixels (N, 2) and camera depths (N,), m, of ``points`` (at ``world`` (N, 3), m),
+        and whether the camera sees each (N,) bool: the maps there (``lookup``: pixels to body
+        ids and depths) show its body within ``anchor_depth_tol`` of its depth."""
+        uv = camera.project(world)
+        z = camera.to_camera(world)[:, 2]
+        seen_body, seen_depth = lookup(uv)
+        ok = seen_body == points.bodies
+        ok &= np.abs(seen_depth - z) < self.options.anchor_depth_tol
+        return uv, z, ok
+
     def _visible_anchors(self, maps, data: mujoco.MjData, camera: Camera, frame: int):
         """The anchor points that frame t shows (not hidden, not turned away)."""
         ref = self._ref
         world, xmat = ref.posed(data)
-        uv = camera.project(world)
-        z = camera.to_camera(world)[:, 2]
-        ok = np.isfinite(uv).all(axis=1)
+        uv, z, ok = self._seen_points(ref, world, camera, maps.lookup)
+        ok &= np.isfinite(uv).all(axis=1)
         ok &= (uv[:, 0] >= 0) & (uv[:, 0] <= camera.width - 1)
         ok &= (uv[:, 1] >= 0) & (uv[:, 1] <= camera.height - 1)
-        seen_body, seen_depth = maps.lookup(uv)
-        ok &= seen_body == ref.bodies
-        ok &= np.abs(seen_depth - z) < self.options.anchor_depth_tol
         # On the trunk, seen about as obliquely as in the start frame: a face of the trunk
         # turned toward or away from the camera since shows its print stretched or squeezed
         # (and differently lit), and pulls against the turn (the corner walk's lagged by 7
@@ -1113,10 +1120,7 @@ class Tracker:
         d = self.model.kinematics(q, self._data_w)
         ref = self._ref.subset(rows)
         world = ref.posed(d)[0]
-        uv = camera.project(world)
-        z = camera.to_camera(world)[:, 2]
-        seen_body, seen_depth = self._seen_at(d, camera, uv)
-        ok = (seen_body == ref.bodies) & (np.abs(seen_depth - z) < self.options.anchor_depth_tol)
+        uv, _, ok = self._seen_points(ref, world, camera, lambda px: self._seen_at(d, camera, px))
         n = int(ok.sum())
         if n < REACQUIRE_POINTS:
             return -1.0, n
