@@ -88,6 +88,13 @@ class TrackOptions:
         and before that, while the body travels, the swinging joints (hips, shoulders,
         elbows) mirrored about the start pose: far plus near as in the start frame) or
         "none".
+    rewind : bool
+        When a walker's gait period first shows in a run, track the run's frames so far
+        again with the period known from its start frame: before the period showed, only the
+        swinging joints were mirrored, and only about the start pose; in the second pass
+        every hidden far-side joint follows the near side half a period apart (through the
+        first half period, the first pass's near side half a period later). Those frames,
+        about 1.2 gait periods, are tracked twice; their logs count both passes' time.
     heading, heading_sigma : float
         The prior that turns the body to face along the way it has moved lately (through
         stops and reversals), forwards or backwards (lambda in grey levels, sigma in rad; see
@@ -185,6 +192,7 @@ class TrackOptions:
     symmetry: float = 2.0
     mirror: str = "auto"
     hold_hidden: bool = False
+    rewind: bool = True
     heading: float = 0.0
     heading_sigma: float = 0.3
     floor: float = 2.0

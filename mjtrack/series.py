@@ -99,6 +99,8 @@ class Series:
         placeholder = FrameLog(start, 0.0, 0, float("nan"), "ok", 0.0, 0, False, False,
                                dict.fromkeys(STAGES, 0.0))  # fmt: skip
         self.logs: dict[int, FrameLog] = {start: placeholder}
+        self.rewound: set[int] = set()  # runs tracked again with their gait period known
+        self.spent: dict[int, tuple[float, dict]] = {}  # a first pass's ms (and stages) per frame
         self.run_index = 0  # the run under way
         self.pos = 0  # index in that run of the last frame with a pose
         self.pred: np.ndarray | None = None
@@ -113,11 +115,26 @@ class Series:
     def done(self) -> bool:
         return self.run_index >= len(self.runs)
 
-    def _begin_run(self) -> None:
+    def _begin_run(self, gait=None) -> None:
         run = self.runs[self.run_index]
         self._img0 = self.load(run[self.pos])
-        self.tracker.begin(self.load(run[0]), self.q0, self.camera_at(run[0]))
+        self.tracker.begin(self.load(run[0]), self.q0, self.camera_at(run[0]), gait=gait)
         self._begun = True
+
+    def _rewind(self) -> None:
+        """Track the run again from its start, with the gait period the tracker has just found
+        (see TrackOptions.rewind); the first pass's time stays counted in each frame's log."""
+        run = self.runs[self.run_index]
+        gait = (self.tracker.mirror[1], np.array(self.tracker._history))
+        for f in run[1 : self.pos + 1]:
+            log = self.logs.pop(f)
+            self.spent[f] = (log.ms, log.stages)
+            self.poses.pop(f)
+            self.vels.pop(min(f, run[run.index(f) - 1]), None)
+        self.rewound.add(self.run_index)
+        self.pos = 0
+        self.pred = None
+        self._begin_run(gait)
 
     def step(self) -> FrameLog | None:
         """Track one more frame; returns its log (None when every run is done)."""
@@ -139,10 +156,20 @@ class Series:
             self.vels[a] = vel
         else:
             self.vels[b] = -vel
+        if b in self.spent:  # tracked twice (see _rewind): both passes' time
+            ms, stages = self.spent.pop(b)
+            log = dataclasses.replace(log, ms=log.ms + ms,
+                                      stages={s: v + stages[s] for s, v in log.stages.items()})  # fmt: skip
         self.logs[b] = log
         self.pred = vel
         self._img0 = img1
         self.pos += 1
+        if (
+            self.tracker.options.rewind
+            and self.run_index not in self.rewound
+            and self.tracker.mirror[0] == "half-period"
+        ):
+            self._rewind()
         if log.status == "lost" and self.on_lost == "stop":
             self._stopped = True
             self._next_run()
@@ -210,6 +237,14 @@ class Series:
             ),  # fmt: skip
             "log_status": np.array([lg.status for lg in logs]),
             "log_stages": np.array([[lg.stages[s] for s in STAGES] for lg in logs]),
+            "rewound": np.array(sorted(self.rewound), np.int64),
+            "spent_frames": np.array(sorted(self.spent), np.int64),
+            "spent": np.array(
+                [
+                    [self.spent[f][0]] + [self.spent[f][1][s] for s in STAGES]
+                    for f in sorted(self.spent)
+                ]
+            ).reshape(-1, 1 + len(STAGES)),
         }
         out.update({f"tracker_{k}": v for k, v in self.tracker.state().items()})
         return out
@@ -222,6 +257,11 @@ class Series:
         self.pred = np.array(data["pred"]) if bool(data["has_pred"]) else None
         if bool(data["stopped"]):
             self._stopped = True
+        self.rewound = {int(i) for i in data.get("rewound", ())}
+        self.spent = {
+            int(f): (float(row[0]), dict(zip(STAGES, (float(x) for x in row[1:]), strict=True)))
+            for f, row in zip(data.get("spent_frames", ()), data.get("spent", ()), strict=True)
+        }
         self.poses = {
             int(f): np.array(q) for f, q in zip(data["frames"], data["qpos"], strict=True)
         }

@@ -132,6 +132,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "ankle_sigma": _number(0, 10, lo_open=True),
         "symmetry": _number(0, 1e6),
         "hold_hidden": _boolean,
+        "rewind": _boolean,
         "heading": _number(0, 1e6),
         "heading_sigma": _number(0, 10, lo_open=True),
         "floor": _number(0, 1e6),

@@ -368,9 +368,15 @@ class Tracker:
             body = int(m.body_parentid[body])
         return body == top
 
-    def begin(self, image=None, q=None, camera=None) -> None:
-        """Start a run: forget the last run's history; remember the start frame's appearance."""
+    def begin(self, image=None, q=None, camera=None, *, gait=None) -> None:
+        """Start a run: forget the last run's history; remember the start frame's appearance.
+
+        ``gait`` is (period, frames; a first pass's poses of this run (n, nq)) when the run is
+        tracked again with its gait period known (see TrackOptions.rewind).
+        """
         self._ref = None
+        self.gait = gait
+        self.mirror: tuple[str, float | None] = ("off", None)  # the last frame's mirror mode
         self._was_hidden = np.zeros(self.model.model.nbody, bool)  # see REAPPEAR
         self._residual_level: list[float] = []
         self._history: list[np.ndarray] = []
@@ -390,6 +396,8 @@ class Tracker:
             "low_support": np.int64(self._low_support),
             "warned_cond": np.bool_(self._warned_cond),
             "was_hidden": self._was_hidden.copy(),
+            "gait_period": np.float64(0.0 if self.gait is None else self.gait[0]),
+            "gait_poses": np.zeros((0, self.model.nq)) if self.gait is None else self.gait[1],
         }
 
     def restore(self, state: dict) -> None:
@@ -400,6 +408,8 @@ class Tracker:
         self._low_support = int(state["low_support"])
         self._warned_cond = bool(state["warned_cond"])
         self._was_hidden = np.array(state.get("was_hidden", self._was_hidden), bool)
+        period = float(state.get("gait_period", 0.0))  # (0: none)
+        self.gait = (period, np.array(state["gait_poses"])) if period > 0 else None
         self._floor_z = None
 
     def _initial_translation(self, d, samples, images, cameras, basis) -> np.ndarray:
@@ -522,6 +532,9 @@ class Tracker:
                                  max_lag=lags[1])  # fmt: skip
         if period:
             return "half-period", period
+        if self.gait is not None and len(hist) <= len(self.gait[1]):
+            # A second pass, up to where the first found its period: that period.
+            return "half-period", self.gait[0]
         # No period yet, in the time a walker's takes to show (1.2 periods): the swinging
         # joints. Later, a motion with no period is no gait to mirror.
         walks = (
@@ -567,7 +580,7 @@ class Tracker:
             b.append(yaw + (axis - yaw + math.pi / 2) % math.pi - math.pi / 2)
             c.append((o.heading / o.heading_sigma) ** 2)
         L_extra = []
-        mode, period = self._mirror_mode()
+        mode, period = self.mirror = self._mirror_mode()
         if o.symmetry > 0 and mode != "off":
             hist = np.asarray(self._history)
             for i, (far_dof, near_qadr, body) in enumerate(self._pairs):
@@ -581,8 +594,11 @@ class Tracker:
                 elif mode == "anti-phase":  # no period yet: far plus near as in the start
                     row[self._qadr_dof[near_qadr]] = 1.0
                     target = float(hist[0, self._dof_qadr[far_dof]] + hist[0, near_qadr])
-                else:  # the near side's value half a period before frame t+1
+                elif len(hist) >= period / 2 or self.gait is None:
+                    # the near side's value half a period before frame t+1
                     target = float(shifted(hist[:, near_qadr], len(hist) - period / 2))
+                else:  # (in a second pass) the first pass's, half a period after it
+                    target = float(shifted(self.gait[1][:, near_qadr], len(hist) + period / 2))
                 L_extra.append(row)
                 b.append(target)
                 c.append((o.symmetry / o.symmetry_sigma) ** 2 * hidden[body] ** 2)

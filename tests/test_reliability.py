@@ -347,3 +347,26 @@ def test_a_joint_resting_at_its_limit_is_not_a_degraded_frame(body_model):
         assert body_model.range_excess(q) == pytest.approx(past)
         pushed = body_model.range_excess(q) > tracker.options.range_slack
         assert tracker._status(1.0, None, 1.0, pushed, q) == status
+
+
+def test_a_run_resumed_in_its_second_pass_ends_as_an_uninterrupted_one(synth_seq, tmp_path):
+    """A walk is tracked again once its gait period shows (TrackOptions.rewind): the
+    checkpoint holds the period and the first pass's poses."""
+    seq = Sequence(synth_seq("walk", frames=60, size=(160, 120)))
+    whole = run_sequence(seq, params="full")
+    logs = []
+
+    def stop_in_the_second_pass(log):
+        logs.append(log.frame)
+        if logs.count(1) == 2 and log.frame == 12:  # frame 12 of the second pass
+            raise KeyboardInterrupt
+
+    checkpoint = tmp_path / "c.npz"
+    part = run_sequence(seq, params="full", on_frame=stop_in_the_second_pass,
+                        checkpoint=checkpoint, checkpoint_every=4)  # fmt: skip
+    assert part.track.partial and checkpoint.exists()
+    assert max(logs) > 40 and len(part.track.frames) < 20, "stopped in the first pass"
+    resumed = run_sequence(seq, params="full", checkpoint=checkpoint, resume=True)
+    np.testing.assert_array_equal(resumed.arrays["qpos"], whole.arrays["qpos"])
+    # Frames tracked twice count both passes' time.
+    assert np.all(resumed.arrays["ms"][1:10] > 0)

@@ -108,3 +108,31 @@ def test_mpjpe_is_not_given_where_the_parameters_explain_no_keypoint(synth_seq):
     _, _, ev = track(synth_seq("walk", frames=5), params="root_z")
     assert ev.keypoints == ()
     assert "MPJPE                - (" in ev.summary() and "nan" not in ev.summary()
+
+
+def test_a_walk_is_tracked_again_once_its_gait_period_shows(synth_seq, monkeypatch):
+    """Before the period shows, the hidden far leg has only the anti-phase mirror of the hip;
+    the second pass gives every far joint the near side's value half a period apart."""
+    from mjtrack.result import keypoint_series
+    from mjtrack.tracker import Tracker
+
+    seq = Sequence(synth_seq("walk", frames=90))
+    truth = load_npz(seq.truth_path(), "truth")
+    far = [i for i, n in enumerate(seq.model.keypoint_names) if n.startswith("left_")]
+    steps = []
+    step = Tracker.step
+    monkeypatch.setattr(
+        Tracker, "step", lambda self, *a, **k: steps.append(1) or step(self, *a, **k)
+    )
+    error = {}
+    for rewind in (False, True):
+        steps.clear()
+        a = run_sequence(seq, params="full", options={"rewind": rewind}).arrays
+        kp = keypoint_series(seq.model, a["qpos"]) - keypoint_series(seq.model, truth["qpos"])
+        error[rewind] = np.linalg.norm(kp[:30, far], axis=2).mean()
+        np.testing.assert_array_equal(a["frames"], np.arange(90))
+        if rewind:  # frames 1 to F twice: F about 1.2 gait periods (the walk's is 1.1 s)
+            assert 35 <= len(steps) - 89 <= 60, len(steps)
+        else:
+            assert len(steps) == 89
+    assert error[True] < 0.8 * error[False], error
