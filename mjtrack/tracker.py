@@ -52,6 +52,11 @@ WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle"
 SWINGING = ("_hip_flex", "_shoulder_flex", "_elbow")
 #: ... for this long from the start of a run, s.
 ANTI_PHASE_TIME = 2.0
+#: Joints (by name ending) whose half-period mirror keeps the start pose's difference between
+#: the sides (far(t) = near(t - P/2) + far(0) - near(P/2)): a side view hardly sees them, so
+#: the near side's values are mostly its prior's, and real people hold them unequally (one
+#: foot turned out, one arm held away).
+MIRROR_OFFSET = ("_twist", "_abduct", "_bend")
 #: Trunk anchors are judged by their foreshortening once the root has turned by more than this
 #: about the vertical since the start frame, rad: a body that only bends (a squat, a jump)
 #: keeps them, and they hold it against a cluttered background.
@@ -322,6 +327,11 @@ class Tracker:
         self._swinging = {
             i for i, (far_dof, _, _) in enumerate(self._pairs)
             if model.dof_names[far_dof].endswith(SWINGING)
+        }  # fmt: skip
+        # The pairs whose mirror keeps the start pose's asymmetry (see MIRROR_OFFSET).
+        self._offset_pairs = {
+            i for i, (far_dof, _, _) in enumerate(self._pairs)
+            if model.dof_names[far_dof].endswith(MIRROR_OFFSET)
         }  # fmt: skip
         pelvis = int(model.body_ids[0])
         self._param_body = np.array(
@@ -599,6 +609,12 @@ class Tracker:
                     target = float(shifted(hist[:, near_qadr], len(hist) - period / 2))
                 else:  # (in a second pass) the first pass's, half a period after it
                     target = float(shifted(self.gait[1][:, near_qadr], len(hist) + period / 2))
+                if mode == "half-period" and i in self._offset_pairs:
+                    # plus far(0) - near(P/2): the start pose's asymmetry (see MIRROR_OFFSET)
+                    near = self.gait[1] if self.gait is not None else hist
+                    if len(near) > period / 2:
+                        far0 = float(hist[0, self._dof_qadr[far_dof]])
+                        target += far0 - float(shifted(near[:, near_qadr], period / 2))
                 L_extra.append(row)
                 b.append(target)
                 c.append((o.symmetry / o.symmetry_sigma) ** 2 * hidden[body] ** 2)

@@ -101,3 +101,33 @@ def test_auto_mirror_judges_staying_in_place_on_the_last_seconds(body_model):
         q[x] = max(0, f - 240) * 1.2 / 30.0
         tracker._history.append(q)
     assert tracker._mirror_mode()[0] != "copy"
+
+
+def test_a_walkers_far_twist_mirrors_the_near_one_with_the_start_poses_asymmetry(body_model):
+    # Once the period shows: far(t+1) = near(t+1 - P/2) for the flexion; the twist, which a
+    # side view hardly sees, keeps the start's difference between the sides as well.
+    from mjtrack.params import resolve
+    from mjtrack.tracker import Tracker
+
+    tracker = Tracker(body_model, resolve(body_model, "full"), fps=30.0)
+    x = body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
+    period = 30
+    for f in range(70):
+        phase = 2 * np.pi * f / period
+        q = body_model.qpos_from_named({
+            "root_z": 0.9, "right_hip_flex": 0.4 * np.sin(phase),
+            "right_hip_twist": 0.1 * np.cos(phase), "left_hip_twist": 0.3,
+        })  # fmt: skip
+        q[x] = 1.2 * f / 30.0
+        tracker._history.append(q)
+    hidden = np.ones(body_model.model.nbody)
+    L, b, c, _, mode = tracker._pose_priors(tracker._history[-1], hidden)
+    assert mode == "half-period"
+    dof = {n: i for i, n in enumerate(body_model.dof_names)}
+    # (the mirror's rows come after the pose prior's, so they are the ones kept)
+    target = {n: t for row, t in zip(L, b, strict=True) for n in dof
+              if n.startswith("left_hip") and row[dof[n]] == 1.0}  # fmt: skip
+    half = 2 * np.pi * (70 - period / 2) / period  # the near side's phase at t+1 - P/2
+    assert target["left_hip_flex"] == pytest.approx(0.4 * np.sin(half), abs=0.01)
+    # left(0) - right(P/2) = 0.3 - 0.1 cos(pi) = 0.4
+    assert target["left_hip_twist"] == pytest.approx(0.1 * np.cos(half) + 0.4, abs=0.01)
