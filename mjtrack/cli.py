@@ -251,7 +251,7 @@ def _track(seq_path: Path, out: Path, *, stream=None, overrides=None, **kw):
     seq = Sequence(seq_path, track=overrides)
     bar = Progress("track", len(seq.frames) - 1, stream)
     warnings = []
-    res = run_sequence(seq, warn=warnings.append, on_frame=lambda log: bar.update(), **kw)
+    res = run_sequence(seq, warn=warnings.append, on_progress=bar.update, **kw)
     bar.close()
     write_result(out, res.arrays)
     for w in warnings:

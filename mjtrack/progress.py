@@ -25,8 +25,11 @@ class Progress:
         isatty = getattr(stream, "isatty", None)
         self._live = bool(isatty and isatty())  # redraw in place only on a terminal
 
-    def update(self, done: int | None = None) -> None:
+    def update(self, done: int | None = None, total: int | None = None) -> None:
+        """One more item done (or ``done`` in all), of ``total`` where that has changed."""
         self.done = self.done + 1 if done is None else done
+        if total is not None:
+            self.total = max(total, 1)
         now = time.perf_counter()
         if (
             self.stream is None

@@ -40,6 +40,7 @@ def run_sequence(
     options: dict | None = None,
     warn: Callable[[str], None] | None = None,
     on_frame: Callable[[FrameLog], None] | None = None,
+    on_progress: Callable[[int, int], None] | None = None,
     frames: list[int] | None = None,
     on_lost: str = "continue",
     checkpoint: Path | None = None,
@@ -62,6 +63,8 @@ def run_sequence(
         Receives one-line warnings.
     on_frame : callable, optional
         Called with each frame's log.
+    on_progress : callable, optional
+        Called after each step with the steps done and in all (see :meth:`Series.run`).
     frames : list of int, optional
         Track only these frames (default: all of the sequence).
     on_lost : {"continue", "stop"}
@@ -128,7 +131,8 @@ def run_sequence(
             write_npz(checkpoint, {**s.state(), "fingerprint": np.str_(fingerprint)},
                       allow_nonfinite=("log_float",))  # fmt: skip
 
-    tr = series.run(on_frame=on_frame, checkpoint=save, every=checkpoint_every)
+    tr = series.run(on_frame=on_frame, checkpoint=save, every=checkpoint_every,
+                    on_progress=on_progress)  # fmt: skip
     if not np.all(np.isfinite(tr.qpos)):
         raise MjtrackError(f"{seq.folder}: tracking produced non-finite poses")
     settings = dict(seq.settings)

@@ -105,11 +105,8 @@ class Series:
         self.pos = 0  # index in that run of the last frame with a pose
         self.pred: np.ndarray | None = None
         self._begun = False
-        self.total_steps = sum(len(r) - 1 for r in self.runs)
-
-    @property
-    def steps_done(self) -> int:
-        return sum(len(r) - 1 for r in self.runs[: self.run_index]) + self.pos
+        self.total_steps = sum(len(r) - 1 for r in self.runs)  # (grows by a rewind's frames)
+        self.steps_done = 0
 
     @property
     def done(self) -> bool:
@@ -132,6 +129,7 @@ class Series:
             self.poses.pop(f)
             self.vels.pop(min(f, run[run.index(f) - 1]), None)
         self.rewound.add(self.run_index)
+        self.total_steps += self.pos
         self.pos = 0
         self.pred = None
         self._begin_run(gait)
@@ -164,6 +162,7 @@ class Series:
         self.pred = vel
         self._img0 = img1
         self.pos += 1
+        self.steps_done += 1
         if (
             self.tracker.options.rewind
             and self.run_index not in self.rewound
@@ -182,13 +181,17 @@ class Series:
         self._begun = False
 
     def run(self, on_frame: Callable[[FrameLog], None] | None = None,
-            checkpoint: Callable[[Series], None] | None = None, every: int = 0) -> Track:  # fmt: skip
+            checkpoint: Callable[[Series], None] | None = None, every: int = 0,
+            on_progress: Callable[[int, int], None] | None = None) -> Track:  # fmt: skip
         """Track to the end; Ctrl-C (KeyboardInterrupt) returns the partial series.
 
         Parameters
         ----------
         on_frame : callable, optional
             Called with each frame's log.
+        on_progress : callable, optional
+            Called after each step with the steps done and the steps in all (which grows
+            when a run is rewound: see TrackOptions.rewind).
         checkpoint : callable, optional
             Called with the series every ``every`` frames.
         """
@@ -199,6 +202,8 @@ class Series:
                     break
                 if on_frame is not None:
                     on_frame(log)
+                if on_progress is not None:
+                    on_progress(self.steps_done, self.total_steps)
                 if checkpoint is not None and every and self.steps_done % every == 0:
                     checkpoint(self)
         except KeyboardInterrupt:
@@ -238,6 +243,7 @@ class Series:
             "log_status": np.array([lg.status for lg in logs]),
             "log_stages": np.array([[lg.stages[s] for s in STAGES] for lg in logs]),
             "rewound": np.array(sorted(self.rewound), np.int64),
+            "steps": np.array([self.steps_done, self.total_steps], np.int64),
             "spent_frames": np.array(sorted(self.spent), np.int64),
             "spent": np.array(
                 [
@@ -258,6 +264,10 @@ class Series:
         if bool(data["stopped"]):
             self._stopped = True
         self.rewound = {int(i) for i in data.get("rewound", ())}
+        if "steps" in data:
+            self.steps_done, self.total_steps = (int(x) for x in data["steps"])
+        else:  # (a checkpoint from before rewinding)
+            self.steps_done = sum(len(r) - 1 for r in self.runs[: self.run_index]) + self.pos
         self.spent = {
             int(f): (float(row[0]), dict(zip(STAGES, (float(x) for x in row[1:]), strict=True)))
             for f, row in zip(data.get("spent_frames", ()), data.get("spent", ()), strict=True)

@@ -124,10 +124,13 @@ def test_a_walk_is_tracked_again_once_its_gait_period_shows(synth_seq, monkeypat
     monkeypatch.setattr(
         Tracker, "step", lambda self, *a, **k: steps.append(1) or step(self, *a, **k)
     )
-    error = {}
+    error, progress = {}, []
     for rewind in (False, True):
         steps.clear()
-        a = run_sequence(seq, params="full", options={"rewind": rewind}).arrays
+        progress.clear()
+        a = run_sequence(seq, params="full", options={"rewind": rewind},
+                         on_progress=lambda *p: progress.append(p)).arrays  # fmt: skip
+        assert progress[-1] == (len(steps), len(steps))  # the progress counts both passes
         kp = keypoint_series(seq.model, a["qpos"]) - keypoint_series(seq.model, truth["qpos"])
         error[rewind] = np.linalg.norm(kp[:30, far], axis=2).mean()
         np.testing.assert_array_equal(a["frames"], np.arange(90))
