@@ -61,10 +61,12 @@ class Maps:
         return np.where(inside, self.body[ii, jj], -1), np.where(inside, self.depth[ii, jj], np.inf)
 
 
-def _bounding_box(model: BodyModel, data: mujoco.MjData, camera: Camera, pad: int = 2):
-    """Pixel rectangle (u0, v0, u1, v1), exclusive ends, that holds the model's projection."""
+def _bounding_box(model: BodyModel, data: mujoco.MjData, camera: Camera, pad: int = 2,
+                  geoms: np.ndarray | None = None):  # fmt: skip
+    """Pixel rectangle (u0, v0, u1, v1), exclusive ends, that holds the model's projection
+    (or that of ``geoms``, ids)."""
     m = model.model
-    g = np.flatnonzero(model.body_geom_mask)
+    g = np.flatnonzero(model.body_geom_mask) if geoms is None else geoms
     centres = data.geom_xpos[g]
     radii = m.geom_rbound[g]
     pc = camera.to_camera(centres)
@@ -169,6 +171,81 @@ class RaycastMaps:
         body[v0:v1, u0:u1] = sub_body.reshape(shape)
         depth[v0:v1, u0:u1] = sub_depth.reshape(shape)
         return Maps(body, depth)
+
+
+class MovedMaps:
+    """The maps of poses that differ from a base pose in a few bodies, as
+    ``RaycastMaps(model)(data, camera, stride)`` gives them, with rays cast only where the
+    moved bodies' projections fall (in the base pose or in the new one): elsewhere the base
+    pose's rays are reused. For a search that moves one joint at a time.
+
+    Parameters
+    ----------
+    rays : RaycastMaps
+    data : mujoco.MjData
+        The base pose (kinematics done); its geom positions are copied.
+    camera : Camera
+    stride : int
+    """
+
+    def __init__(self, rays: RaycastMaps, data: mujoco.MjData, camera: Camera, stride: int):
+        self.rays, self.camera, self.stride = rays, camera, stride
+        self._xpos = data.geom_xpos.copy()  # the base pose's geoms
+        self._body = np.full((camera.height, camera.width), -1, np.int16)
+        self._depth = np.full((camera.height, camera.width), np.inf, np.float32)
+        self._known = np.zeros((camera.height, camera.width), bool)
+        self._base_boxes: dict = {}  # id(geoms) -> their box in the base pose
+        self._last = None
+
+    def _region(self, data: mujoco.MjData, geoms: np.ndarray) -> tuple[int, int, int, int]:
+        """Where ``geoms`` project in the base pose or in ``data``'s (u0, v0, u1, v1)."""
+        model = self.rays.model
+        now = _bounding_box(model, data, self.camera, geoms=geoms)
+        key = id(geoms)
+        if key not in self._base_boxes:
+            saved = data.geom_xpos.copy()
+            data.geom_xpos[:] = self._xpos
+            try:
+                self._base_boxes[key] = _bounding_box(model, data, self.camera, geoms=geoms)
+            finally:
+                data.geom_xpos[:] = saved
+        base = self._base_boxes[key]
+        return (
+            min(now[0], base[0]),
+            min(now[1], base[1]),
+            max(now[2], base[2]),
+            max(now[3], base[3]),
+        )
+
+    def __call__(self, data: mujoco.MjData, geoms: np.ndarray) -> Maps:
+        """The maps of the pose in ``data`` (kinematics done), which moves only ``geoms`` (ids;
+        the same array for the same geoms, whose box in the base pose is kept) from the base
+        pose."""
+        model, s = self.rays.model, self.stride
+        u0, v0, u1, v1 = _bounding_box(model, data, self.camera)
+        if u1 <= u0 or v1 <= v0:
+            return self.rays(data, self.camera, s)
+        vv, uu = np.mgrid[v0:v1:s, u0:u1:s]
+        ru0, rv0, ru1, rv1 = self._region(data, geoms)
+        moved = (uu >= ru0) & (uu < ru1) & (vv >= rv0) & (vv < rv1)
+        cast = moved | ~self._known[vv, uu]
+        body, depth = self._body[vv, uu], self._depth[vv, uu]
+        uv = np.stack([uu[cast], vv[cast]], axis=1).astype(float)
+        body[cast], depth[cast] = self.rays._cast(data, self.camera, uv)
+        # Rays outside the moved region see the base pose: remember them for the next pose.
+        keep = cast & ~moved
+        self._body[vv[keep], uu[keep]] = body[keep]
+        self._depth[vv[keep], uu[keep]] = depth[keep]
+        self._known[vv[keep], uu[keep]] = True
+        self._last = (data.geom_xpos.copy(), (ru0, rv0, ru1, rv1))
+        return Maps(body, depth, u0, v0, s)
+
+    def accept(self) -> None:
+        """The pose of the last call becomes the base."""
+        xpos, (ru0, rv0, ru1, rv1) = self._last
+        self._known[rv0:rv1, ru0:ru1] = False
+        self._xpos = xpos
+        self._base_boxes.clear()
 
 
 def surface_normals(model: BodyModel, data: mujoco.MjData, camera: Camera,

@@ -30,7 +30,7 @@ import numpy as np
 from .camera import Camera
 from .images import bilinear, smoothed_stack
 from .jacobian import brightness_rows, group_rows, group_slices, point_jacobians
-from .maps import RaycastMaps, near_occluder, projected_areas, surface_normals
+from .maps import MovedMaps, RaycastMaps, near_occluder, projected_areas, surface_normals
 from .model import HINGE, SLIDE, BodyModel
 from .options import STAGES, FrameLog, TrackOptions
 from .params import ParamSet
@@ -354,6 +354,12 @@ class Tracker:
             for n, a in zip(params.names, params.angular, strict=True)
             if n in model.joint_names and n not in ("root_y",) and not n.endswith("_twist")
         ]
+        # ... and the geoms each moves (its joint's body and those below it).
+        self._refine_geoms = [
+            np.flatnonzero(model.body_geom_mask & np.isin(
+                m.geom_bodyid, self._subtree[m.jnt_bodyid[np.flatnonzero(m.jnt_qposadr == a)[0]]]))
+            for a, _ in self._refine_coords
+        ]  # fmt: skip
         self._root_xy = [
             int(m.jnt_qposadr[model.joint_id(n)])
             for n in ("root_x", "root_y")
@@ -862,23 +868,33 @@ class Tracker:
         """
         o = self.options
         score = self._silhouette_score(camera, frame)
-        best = score(q)
+        d = self._data_n
+        d.qpos[:] = q
+        mujoco.mj_kinematics(self.model.model, d)  # poses only: the rays need no more
+        best = score(self._rays(d, camera, REFINE_STRIDE))
+        # Each trial moves one joint: rays are cast again only where its links project.
+        moved = MovedMaps(self._rays, d, camera, REFINE_STRIDE)
+        every = np.flatnonzero(self.model.body_geom_mask)
         for scale in (1.0, 0.5)[: o.refine]:  # one pass over the coordinates per step size
-            for a, step in self._refine_coords:
+            for (a, step), geoms in zip(self._refine_coords, self._refine_geoms, strict=True):
                 for sign in (1.0, -1.0):
                     trial = q.copy()
                     trial[a] += sign * step * scale
                     self.model.clip_to_range(trial)
-                    s = score(trial)
+                    d.qpos[:] = trial
+                    mujoco.mj_kinematics(self.model.model, d)
+                    changed = np.flatnonzero(trial != q)
+                    s = score(moved(d, geoms if set(changed) <= {a} else every))
                     if s > best + 1e-4:
                         q, best = trial, s
+                        moved.accept()
                         break
         return q
 
     def _silhouette_score(self, camera: Camera, frame: int):
-        """score(q): IoU of the model's silhouette with the person's pixels (on a grid of
-        every ``REFINE_STRIDE``-th pixel) less 0.02 x the mean distance, pixels, of the model's
-        pixels from the person's."""
+        """score(maps): IoU of the model's silhouette on ``maps`` (a grid of every
+        ``REFINE_STRIDE``-th pixel) with the person's pixels, less 0.02 x the mean distance,
+        pixels, of the model's pixels from the person's."""
         mask = self.masks(frame)
         key = ("to_mask", frame)
         if key not in self._stack_cache:
@@ -887,13 +903,9 @@ class Tracker:
         to_mask = self._stack_cache[key]
         area = float(mask.sum())
         if area == 0:  # nobody to fit to
-            return lambda q: 0.0
+            return lambda maps: 0.0
 
-        def score(q):
-            d = self._data_n
-            d.qpos[:] = q
-            mujoco.mj_kinematics(self.model.model, d)  # poses only: the rays need no more
-            maps = self._rays(d, camera, REFINE_STRIDE)
+        def score(maps):
             fg = maps.body >= 0
             if not fg.any():
                 return -1e9

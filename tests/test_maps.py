@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mjtrack.camera import Camera
-from mjtrack.maps import Maps, RaycastMaps, RenderMaps, near_occluder, surface_normals
+from mjtrack.maps import Maps, MovedMaps, RaycastMaps, RenderMaps, near_occluder, surface_normals
 
 
 @pytest.fixture(scope="module")
@@ -141,6 +141,53 @@ def test_looking_up_points_casts_the_rays_the_maps_would(body_model, posed, stri
     assert (expect_body >= 0).sum() > 50 and (expect_body < 0).sum() > 50
     np.testing.assert_array_equal(body, expect_body)
     np.testing.assert_array_equal(depth, expect_depth)
+
+
+def test_maps_of_a_moved_joint_equal_those_cast_afresh(body_model, posed):
+    """MovedMaps recasts only where the moved links project, before or after; a search that
+    moves one joint at a time (kept or not) sees the maps RaycastMaps gives."""
+    d, c = posed
+    m = body_model.model
+    rc = RaycastMaps(body_model)
+    rays = []
+    cast = rc._cast
+    counted = RaycastMaps(body_model)
+    counted._cast = lambda data, cam, uv: rays.append(len(uv)) or cast(data, cam, uv)
+    work = mujoco.MjData(m)
+    work.qpos[:] = d.qpos
+    mujoco.mj_kinematics(m, work)
+    moved = MovedMaps(counted, work, c, 3)
+    q = d.qpos.copy()
+    rng = np.random.default_rng(0)
+    names = ["right_knee", "right_elbow", "left_hip_flex", "waist_flex", "root_yaw", "root_x"]
+    recast = []
+    for k in range(24):
+        joint = body_model.joint_id(names[k % len(names)])
+        below = [b for b in range(m.nbody) if b == m.jnt_bodyid[joint] or any(
+            p == m.jnt_bodyid[joint] for p in _ancestors(m, b))]  # fmt: skip
+        geoms = np.flatnonzero(body_model.body_geom_mask & np.isin(m.geom_bodyid, below))
+        trial = q.copy()
+        trial[m.jnt_qposadr[joint]] += rng.choice([-1, 1]) * (0.05 if joint else 0.01)
+        work.qpos[:] = trial
+        mujoco.mj_kinematics(m, work)
+        rays.clear()
+        got, expect = moved(work, geoms), rc(work, c, 3)
+        np.testing.assert_array_equal(got.body, expect.body)
+        np.testing.assert_array_equal(got.depth, expect.depth)
+        assert (got.u0, got.v0, got.stride) == (expect.u0, expect.v0, 3)
+        if k % len(names) < 3:  # a limb's joint
+            recast.append(sum(rays) / expect.body.size)
+        if k % 5 == 0:  # keep this trial: it becomes the base
+            moved.accept()
+            q = trial
+    assert recast[0] == 1.0  # nothing to reuse yet
+    assert np.median(recast[1:]) < 0.7  # then a limb's trials reuse most rays
+
+
+def _ancestors(m, b):
+    while b > 0:
+        b = int(m.body_parentid[b])
+        yield b
 
 
 def test_near_occluder_marks_the_part_behind_next_to_the_part_in_front():
