@@ -283,7 +283,13 @@ def test_silhouette_refinement_moves_a_misplaced_limb_back_onto_the_person(body_
         {"root_x": 0.02, "root_z": 0.92, "right_hip_flex": 31, "right_knee": 33, "right_elbow": 30},
         degrees=True,
     )
-    score = tracker._silhouette_score(cam, 0)
+    from mjtrack.tracker import REFINE_STRIDE
+
+    overlap = tracker._silhouette_score(cam, 0)
+
+    def score(q):
+        return overlap(RaycastMaps(body_model)(body_model.kinematics(q), cam, REFINE_STRIDE))
+
     refined = tracker._refine(off, cam, 0)
     assert score(refined) > score(off) + 0.02
     err = {n: abs(v) for n, v in body_model.named(refined - truth, degrees=True).items()}
