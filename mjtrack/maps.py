@@ -62,12 +62,12 @@ class Maps:
 
 
 def _bounding_box(model: BodyModel, data: mujoco.MjData, camera: Camera, pad: int = 2,
-                  geoms: np.ndarray | None = None):  # fmt: skip
+                  geoms: np.ndarray | None = None, xpos: np.ndarray | None = None):  # fmt: skip
     """Pixel rectangle (u0, v0, u1, v1), exclusive ends, that holds the model's projection
-    (or that of ``geoms``, ids)."""
+    (or that of ``geoms``, ids; with the geoms at ``xpos`` (ngeom, 3) instead of ``data``'s)."""
     m = model.model
     g = np.flatnonzero(model.body_geom_mask) if geoms is None else geoms
-    centres = data.geom_xpos[g]
+    centres = (data.geom_xpos if xpos is None else xpos)[g]
     radii = m.geom_rbound[g]
     pc = camera.to_camera(centres)
     z = pc[:, 2]
@@ -203,12 +203,8 @@ class MovedMaps:
         now = _bounding_box(model, data, self.camera, geoms=geoms)
         key = id(geoms)
         if key not in self._base_boxes:
-            saved = data.geom_xpos.copy()
-            data.geom_xpos[:] = self._xpos
-            try:
-                self._base_boxes[key] = _bounding_box(model, data, self.camera, geoms=geoms)
-            finally:
-                data.geom_xpos[:] = saved
+            self._base_boxes[key] = _bounding_box(model, data, self.camera, geoms=geoms,
+                                                  xpos=self._xpos)  # fmt: skip
         base = self._base_boxes[key]
         return (
             min(now[0], base[0]),

@@ -118,11 +118,10 @@ class Series:
         self.tracker.begin(self.load(run[0]), self.q0, self.camera_at(run[0]), gait=gait)
         self._begun = True
 
-    def _rewind(self) -> None:
-        """Track the run again from its start, with the gait period the tracker has just found
-        (see TrackOptions.rewind); the first pass's time stays counted in each frame's log."""
+    def _rewind(self, gait: tuple) -> None:
+        """Track the run again from its start, with the gait the tracker has just found (see
+        TrackOptions.rewind); the first pass's time stays counted in each frame's log."""
         run = self.runs[self.run_index]
-        gait = (self.tracker.mirror[1], np.array(self.tracker._history))
         for f in run[1 : self.pos + 1]:
             log = self.logs.pop(f)
             self.spent[f] = (log.ms, log.stages)
@@ -163,15 +162,13 @@ class Series:
         self._img0 = img1
         self.pos += 1
         self.steps_done += 1
-        if (
-            self.tracker.options.rewind
-            and self.run_index not in self.rewound
-            and self.tracker.mirror[0] == "half-period"
-        ):
-            self._rewind()
         if log.status == "lost" and self.on_lost == "stop":
             self._stopped = True
             self._next_run()
+        elif self.tracker.options.rewind and self.run_index not in self.rewound:
+            gait = self.tracker.found_gait()
+            if gait is not None:
+                self._rewind(gait)
         return log
 
     def _next_run(self) -> None:

@@ -528,6 +528,13 @@ class Tracker:
         area = projected_areas(self.model, data, camera)
         return np.clip(1.0 - counts / np.maximum(area, 1.0), 0.0, 1.0)
 
+    def found_gait(self) -> tuple[float, np.ndarray] | None:
+        """(period, frames; this run's poses so far (n, nq)) when the last frame is the first
+        to show the gait period in a first pass (see TrackOptions.rewind), else None."""
+        if self.gait is not None or self.mirror[0] != "half-period":
+            return None
+        return self.mirror[1], np.array(self._history)
+
     def _mirror_mode(self) -> tuple[str, float | None]:
         """How the far side follows the near one now: "half-period" (with the period, frames),
         "copy", "anti-phase" (a body that travels before its period shows: see
