@@ -95,6 +95,12 @@ class TrackOptions:
         every hidden far-side joint follows the near side half a period apart (through the
         first half period, the first pass's near side half a period later). Those frames,
         about 1.2 gait periods, are tracked twice; their logs count both passes' time.
+    reanchor : float
+        Once the body has turned about the vertical by more than this (rad) since the
+        anchor's reference frame and has held its heading for a third of a second, in a
+        frame tracked "ok", that frame becomes the reference: after a turn the camera sees
+        the start frame's print from another side (the corner walk's depth drifted 30-50 mm
+        after its turn without it). 0 for the start frame only.
     heading, heading_sigma : float
         The prior that turns the body to face along the way it has moved lately (through
         stops and reversals), forwards or backwards (lambda in grey levels, sigma in rad; see
@@ -193,6 +199,7 @@ class TrackOptions:
     mirror: str = "auto"
     hold_hidden: bool = False
     rewind: bool = True
+    reanchor: float = 0.7
     heading: float = 0.0
     heading_sigma: float = 0.3
     floor: float = 2.0

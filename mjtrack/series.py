@@ -286,7 +286,12 @@ class Series:
                                         support)  # fmt: skip
         if not self.done and self.pos > 0:
             self._begin_run()
-            self.tracker.restore({k[8:]: v for k, v in data.items() if k.startswith("tracker_")})
+            state = {k[8:]: v for k, v in data.items() if k.startswith("tracker_")}
+            self.tracker.restore(state)
+            ref = int(state.get("ref_frame", -1))
+            if ref >= 0:  # an anchor reference after a turn (see TrackOptions.reanchor)
+                self.tracker.set_reference(self.load(ref), np.array(state["ref_pose"]),
+                                           self.camera_at(ref), frame=ref)  # fmt: skip
 
 
 def load_checkpoint(path: Path) -> dict:

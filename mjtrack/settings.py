@@ -133,6 +133,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "symmetry": _number(0, 1e6),
         "hold_hidden": _boolean,
         "rewind": _boolean,
+        "reanchor": _number(0, 10),
         "heading": _number(0, 1e6),
         "heading_sigma": _number(0, 10, lo_open=True),
         "floor": _number(0, 1e6),

@@ -64,6 +64,9 @@ ANCHOR_TURN = 0.35
 #: ... and those seen more obliquely than this (the cosine of the angle between the surface
 #: normal and the way to the camera) are left out: their print is squeezed to a smear.
 FACING_MIN = 0.3
+#: A new anchor reference (see TrackOptions.reanchor) once the heading has held within
+#: REANCHOR_HOLD[1] rad for REANCHOR_HOLD[0] s.
+REANCHOR_HOLD = (1 / 3, math.radians(3.0))
 #: The travel direction of the heading prior is the root's over this many seconds.
 TRAVEL_TIME = 0.5
 #: ... over windows ending in the last this many seconds (see Tracker._travel_axis).
@@ -391,6 +394,8 @@ class Tracker:
         tracked again with its gait period known (see TrackOptions.rewind).
         """
         self._ref = None
+        self._ref_yaw = 0.0
+        self.ref_frame = (None, np.zeros(self.model.nq))  # see set_reference
         self.gait = gait
         self.mirror: tuple[str, float | None] = ("off", None)  # the last frame's mirror mode
         self._was_hidden = np.zeros(self.model.model.nbody, bool)  # see REAPPEAR
@@ -412,6 +417,8 @@ class Tracker:
             "low_support": np.int64(self._low_support),
             "warned_cond": np.bool_(self._warned_cond),
             "was_hidden": self._was_hidden.copy(),
+            "ref_frame": np.int64(-1 if self.ref_frame[0] is None else self.ref_frame[0]),
+            "ref_pose": self.ref_frame[1],
             "gait_period": np.float64(0.0 if self.gait is None else self.gait[0]),
             "gait_poses": np.zeros((0, self.model.nq)) if self.gait is None else self.gait[1],
         }
@@ -921,8 +928,10 @@ class Tracker:
 
         return score
 
-    def set_reference(self, image: np.ndarray, q: np.ndarray, camera: Camera) -> None:
-        """Remember the start frame's appearance of the body surface (the anchor).
+    def set_reference(self, image: np.ndarray, q: np.ndarray, camera: Camera, *,
+                      frame: int | None = None) -> None:  # fmt: skip
+        """Remember the start frame's appearance of the body surface (the anchor); after a
+        turn, a later frame's (``frame``, see :meth:`_settled_after_turn`).
 
         Each frame then also compares the next image with the start frame's brightness of the
         surface points it sees, which ties the model back to the image in absolute terms so that
@@ -930,6 +939,8 @@ class Tracker:
         body has turned, a point on the trunk counts only while the camera sees it about as
         obliquely as it did then (see :meth:`_visible_anchors`).
         """
+        self._ref_yaw = float(q[self._yaw_qadr])
+        self.ref_frame = (frame, q.copy())  # (None: the run's start frame)
         if self.options.anchor <= 0:
             self._ref = None
             return
@@ -947,12 +958,28 @@ class Tracker:
         for ck in [k for k in self._stack_cache if k[0] == "ref"]:
             del self._stack_cache[ck]
 
+    def _settled_after_turn(self, q_next: np.ndarray) -> bool:
+        """Whether the body has turned about the vertical by more than ``reanchor`` since the
+        anchor's reference frame and has held its heading since (within REANCHOR_HOLD): its
+        print of the start frame is then seen from another side, and frame t+1 becomes the
+        reference."""
+        o = self.options
+        k = int(round(REANCHOR_HOLD[0] * self.fps))
+        if o.reanchor <= 0 or len(self._history) <= k:
+            return False
+        turn = float(q_next[self._yaw_qadr] - self._ref_yaw)
+        if abs((turn + math.pi) % (2 * math.pi) - math.pi) <= o.reanchor:
+            return False
+        yaw = np.unwrap([h[self._yaw_qadr] for h in self._history[-k:]])
+        return float(np.ptp(yaw)) < REANCHOR_HOLD[1]
+
     def _turned(self, data: mujoco.MjData) -> bool:
-        """The root has turned about the vertical by more than ANCHOR_TURN since the start."""
+        """The root has turned about the vertical by more than ANCHOR_TURN since the anchor's
+        reference frame."""
         if not self._history:
             return False
         adr = self._yaw_qadr
-        turn = float(data.qpos[adr] - self._history[0][adr])
+        turn = float(data.qpos[adr] - self._ref_yaw)
         return abs((turn + math.pi) % (2 * math.pi) - math.pi) > ANCHOR_TURN
 
     def _seen_points(self, points: _Samples, world: np.ndarray, camera: Camera, lookup):
@@ -1437,6 +1464,8 @@ class Tracker:
         else:
             support = self._support(prob, cur)
         status = self._status(residual, level, support, pushed, q_next)
+        if self._ref is not None and status == "ok" and self._settled_after_turn(q_next):
+            self.set_reference(images[1], q_next, cam1, frame=f1)
         t4 = time.perf_counter()
         stages["integrate"] = t4 - t3
         log = FrameLog(

@@ -370,3 +370,38 @@ def test_a_run_resumed_in_its_second_pass_ends_as_an_uninterrupted_one(synth_seq
     np.testing.assert_array_equal(resumed.arrays["qpos"], whole.arrays["qpos"])
     # Frames tracked twice count both passes' time.
     assert np.all(resumed.arrays["ms"][1:10] > 0)
+
+
+def test_after_a_turn_the_anchor_reference_is_renewed_and_a_resumed_run_keeps_it(
+    synth_seq, tmp_path, monkeypatch
+):
+    """The corner walk turns 90 degrees over frames 36-72 of 90: once its heading holds, that
+    frame becomes the anchor's reference (TrackOptions.reanchor), and the checkpoint says so."""
+    from mjtrack.tracker import Tracker
+
+    seq = Sequence(synth_seq("corner", frames=90))
+    renewed = []
+    set_reference = Tracker.set_reference
+
+    def spy(self, image, q, camera, *, frame=None):
+        renewed.append(frame)
+        return set_reference(self, image, q, camera, frame=frame)
+
+    monkeypatch.setattr(Tracker, "set_reference", spy)
+    whole = run_sequence(seq)
+    later = [f for f in renewed if f is not None]
+    assert len(later) == 1 and 72 <= later[0] < 85, renewed
+    renewed.clear()
+
+    def stop(log):
+        if log.frame == later[0] + 4:
+            raise KeyboardInterrupt
+
+    checkpoint = tmp_path / "c.npz"
+    part = run_sequence(seq, on_frame=stop, checkpoint=checkpoint, checkpoint_every=3)
+    assert part.track.partial
+    resumed = run_sequence(seq, checkpoint=checkpoint, resume=True)
+    np.testing.assert_array_equal(resumed.arrays["qpos"], whole.arrays["qpos"])
+    assert renewed[-1] == later[0]  # the resumed run took up the renewed reference
+    without = run_sequence(seq, options={"reanchor": 0.0}).arrays
+    assert not np.array_equal(without["qpos"], whole.arrays["qpos"])
