@@ -100,7 +100,8 @@ class TrackOptions:
         anchor's reference frame and has held its heading for a third of a second, in a
         frame tracked "ok", that frame becomes the reference: after a turn the camera sees
         the start frame's print from another side (the corner walk's depth drifted 30-50 mm
-        after its turn without it). 0 for the start frame only.
+        after its turn without it). Only where every joint is estimated (``full``). 0 for
+        the start frame only.
     heading, heading_sigma : float
         The prior that turns the body to face along the way it has moved lately (through
         stops and reversals), forwards or backwards (lambda in grey levels, sigma in rad; see

@@ -372,6 +372,7 @@ class Tracker:
             int(m.jnt_dofadr[model.joint_id("root_yaw")]) if "root_yaw" in params.names else None
         )
         self._yaw_qadr = int(m.jnt_qposadr[model.joint_id("root_yaw")])
+        self._whole_body = set(model.joint_names) <= set(params.names)  # (see reanchor)
         # The limbs (by the model's <side>_<segment> names): the parts a limb in front of them
         # can drag (see TrackOptions.occlusion_margin).
         self._limbs = [b for b, n in enumerate(model.body_names) if n.startswith(LIMB_SIDES)]
@@ -965,7 +966,7 @@ class Tracker:
         reference."""
         o = self.options
         k = int(round(REANCHOR_HOLD[0] * self.fps))
-        if o.reanchor <= 0 or len(self._history) <= k:
+        if o.reanchor <= 0 or not self._whole_body or len(self._history) <= k:
             return False
         turn = float(q_next[self._yaw_qadr] - self._ref_yaw)
         if abs((turn + math.pi) % (2 * math.pi) - math.pi) <= o.reanchor:
