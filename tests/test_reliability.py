@@ -375,11 +375,11 @@ def test_a_run_resumed_in_its_second_pass_ends_as_an_uninterrupted_one(synth_seq
 def test_after_a_turn_the_anchor_reference_is_renewed_and_a_resumed_run_keeps_it(
     synth_seq, tmp_path, monkeypatch
 ):
-    """The corner walk turns 90 degrees over frames 36-72 of 90: once its heading holds, that
+    """The corner walk turns 90 degrees over frames 60-96 of 150: once its heading holds, that
     frame becomes the anchor's reference (TrackOptions.reanchor), and the checkpoint says so."""
     from mjtrack.tracker import Tracker
 
-    seq = Sequence(synth_seq("corner", frames=90))
+    seq = Sequence(synth_seq("corner", frames=150))
     renewed = []
     set_reference = Tracker.set_reference
 
@@ -388,9 +388,9 @@ def test_after_a_turn_the_anchor_reference_is_renewed_and_a_resumed_run_keeps_it
         return set_reference(self, image, q, camera, frame=frame)
 
     monkeypatch.setattr(Tracker, "set_reference", spy)
-    whole = run_sequence(seq)
+    whole = run_sequence(seq, params="full")  # (the renewal needs every joint estimated)
     later = [f for f in renewed if f is not None]
-    assert len(later) == 1 and 72 <= later[0] < 85, renewed
+    assert len(later) == 1 and 96 <= later[0] < 145, renewed
     renewed.clear()
 
     def stop(log):
@@ -398,10 +398,14 @@ def test_after_a_turn_the_anchor_reference_is_renewed_and_a_resumed_run_keeps_it
             raise KeyboardInterrupt
 
     checkpoint = tmp_path / "c.npz"
-    part = run_sequence(seq, on_frame=stop, checkpoint=checkpoint, checkpoint_every=3)
+    part = run_sequence(seq, params="full", on_frame=stop, checkpoint=checkpoint,
+                        checkpoint_every=3)  # fmt: skip
     assert part.track.partial
-    resumed = run_sequence(seq, checkpoint=checkpoint, resume=True)
+    resumed = run_sequence(seq, params="full", checkpoint=checkpoint, resume=True)
     np.testing.assert_array_equal(resumed.arrays["qpos"], whole.arrays["qpos"])
     assert renewed[-1] == later[0]  # the resumed run took up the renewed reference
-    without = run_sequence(seq, options={"reanchor": 0.0}).arrays
+    without = run_sequence(seq, params="full", options={"reanchor": 0.0}).arrays
     assert not np.array_equal(without["qpos"], whole.arrays["qpos"])
+    renewed.clear()
+    run_sequence(seq)  # the paper's corner profile: the start frame's reference only
+    assert renewed == [None]
