@@ -395,7 +395,6 @@ class Tracker:
         tracked again with its gait period known (see TrackOptions.rewind).
         """
         self._ref = None
-        self._ref_yaw = 0.0
         self.ref_frame = (None, np.zeros(self.model.nq))  # see set_reference
         self.gait = gait
         self.mirror: tuple[str, float | None] = ("off", None)  # the last frame's mirror mode
@@ -940,7 +939,6 @@ class Tracker:
         body has turned, a point on the trunk counts only while the camera sees it about as
         obliquely as it did then (see :meth:`_visible_anchors`).
         """
-        self._ref_yaw = float(q[self._yaw_qadr])
         self.ref_frame = (frame, q.copy())  # (None: the run's start frame)
         if self.options.anchor <= 0:
             self._ref = None
@@ -968,8 +966,7 @@ class Tracker:
         k = int(round(REANCHOR_HOLD[0] * self.fps))
         if o.reanchor <= 0 or not self._whole_body or len(self._history) <= k:
             return False
-        turn = float(q_next[self._yaw_qadr] - self._ref_yaw)
-        if abs((turn + math.pi) % (2 * math.pi) - math.pi) <= o.reanchor:
+        if self._turn_since_reference(q_next) <= o.reanchor:
             return False
         yaw = np.unwrap([h[self._yaw_qadr] for h in self._history[-k:]])
         return float(np.ptp(yaw)) < REANCHOR_HOLD[1]
@@ -979,9 +976,13 @@ class Tracker:
         reference frame."""
         if not self._history:
             return False
-        adr = self._yaw_qadr
-        turn = float(data.qpos[adr] - self._ref_yaw)
-        return abs((turn + math.pi) % (2 * math.pi) - math.pi) > ANCHOR_TURN
+        return self._turn_since_reference(data.qpos) > ANCHOR_TURN
+
+    def _turn_since_reference(self, q: np.ndarray) -> float:
+        """How far (rad, 0 to pi) pose ``q``'s root has turned about the vertical since the
+        anchor's reference frame."""
+        turn = float(q[self._yaw_qadr] - self.ref_frame[1][self._yaw_qadr])
+        return abs((turn + math.pi) % (2 * math.pi) - math.pi)
 
     def _seen_points(self, points: _Samples, world: np.ndarray, camera: Camera, lookup):
         """The pixels (N, 2) and camera depths (N,), m, of ``points`` (at ``world`` (N, 3), m),
