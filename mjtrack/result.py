@@ -136,6 +136,10 @@ def load_npz(path: str | Path, kind: str) -> dict:
         non-finite values where there must be none.
     """
     path = Path(path)
+    if path.is_file():
+        with open(path, "rb") as f:
+            if f.read(4) != b"PK\x03\x04":  # an .npz is a zip archive
+                raise MjtrackError(f"{path}: not an .npz file (expected a {kind} file)")
     try:
         with np.load(path, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}

@@ -84,6 +84,7 @@ def test_demo_writes_its_outputs(tmp_path, capsys):
         (["synth", "{tmp}/x", "--motion", "dance"], "unknown motion 'dance'"),
         (["eval", "{tmp}/missing.npz", "{seq}/truth.npz"], "missing.npz: no such file"),
         (["eval", "{seq}/truth.npz", "{seq}/truth.npz"], "truth file, expected a result file"),
+        (["eval", "{seq}/sequence.toml", "{seq}/truth.npz"], "sequence.toml: not an .npz file"),
         (["synth", "{tmp}/x", "--size", "320by240"], "WIDTHxHEIGHT"),
     ],
 )
