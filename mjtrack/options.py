@@ -105,7 +105,7 @@ class TrackOptions:
     heading, heading_sigma : float
         The prior that turns the body to face along the way it has moved lately (through
         stops and reversals), forwards or backwards (lambda in grey levels, sigma in rad; see
-        :meth:`Tracker._pose_priors` and ``Tracker._travel_axis``); 0 for none.
+        :class:`mjtrack.priors.PosePriors`); 0 for none.
         ``mjtrack init`` writes 4 for real video.
     floor : float
         The prior that keeps the feet (their heel and toe sites) out of the floor while the

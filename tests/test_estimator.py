@@ -306,7 +306,7 @@ def test_the_heading_prior_turns_the_body_along_the_way_it_goes(body_model, yaw,
     even one where the root drifts 30 cm in depth (as a single camera's estimate does), and a
     reversal, the walk's axis holds; after standing for longer than HEADING_HOLD there is no
     way to face; with the option off there is no pull at all."""
-    from mjtrack.tracker import HEADING_HOLD
+    from mjtrack.priors import HEADING_HOLD, PosePriors
 
     m = body_model.model
     x = m.jnt_qposadr[body_model.joint_id("root_x")]
@@ -314,28 +314,28 @@ def test_the_heading_prior_turns_the_body_along_the_way_it_goes(body_model, yaw,
     dof = m.jnt_dofadr[body_model.joint_id("root_yaw")]
     q = body_model.qpos_from_named({"root_z": 0.9, "root_yaw": yaw}, degrees=True)
 
-    def yaw_targets(tracker):
-        L, b, _, _, _ = tracker._pose_priors(tracker._history[-1], np.zeros(m.nbody))
+    def yaw_targets(priors, history):
+        L, b, _, _, _ = priors.rows(history, None, history[-1], np.zeros(m.nbody))
         return [math.degrees(t) for row, t in zip(L, b, strict=True) if row[dof] == 1.0]
 
-    def then(tracker, n, vx, vy):  # n more frames at (vx, vy) m/s
+    def then(history, n, vx, vy):  # n more frames at (vx, vy) m/s
         for _ in range(n):
-            tracker._history.append(tracker._history[-1].copy())
-            tracker._history[-1][x] += vx / 30
-            tracker._history[-1][y] += vy / 30
+            history.append(history[-1].copy())
+            history[-1][x] += vx / 30
+            history[-1][y] += vy / 30
 
     for heading in (4.0, 0.0):
-        tracker = Tracker(body_model, resolve(body_model, "full"), fps=30,
-                          options=TrackOptions(heading=heading))  # fmt: skip
-        tracker._history.append(q.copy())
-        then(tracker, 40, 1.2, 0.0)  # 1.3 s along +x
-        moving = yaw_targets(tracker)
-        then(tracker, 15, 0.0, 0.6)  # a stop, the root drifting 30 cm in depth in 0.5 s
-        stopped = yaw_targets(tracker)
-        then(tracker, 20, -0.8, 0.0)  # back along -x
-        back = yaw_targets(tracker)
-        then(tracker, int(HEADING_HOLD * 30) + 20, 0.0, 0.0)  # standing
-        standing = yaw_targets(tracker)
+        priors = PosePriors(body_model, resolve(body_model, "full"),
+                            TrackOptions(heading=heading), fps=30)  # fmt: skip
+        history = [q.copy()]
+        then(history, 40, 1.2, 0.0)  # 1.3 s along +x
+        moving = yaw_targets(priors, history)
+        then(history, 15, 0.0, 0.6)  # a stop, the root drifting 30 cm in depth in 0.5 s
+        stopped = yaw_targets(priors, history)
+        then(history, 20, -0.8, 0.0)  # back along -x
+        back = yaw_targets(priors, history)
+        then(history, int(HEADING_HOLD * 30) + 20, 0.0, 0.0)  # standing
+        standing = yaw_targets(priors, history)
         if heading:
             assert moving == pytest.approx([target])
             assert stopped == pytest.approx([target], abs=10.0)  # the drift: 90 degrees off

@@ -35,34 +35,38 @@ def test_joint_pairs_and_shifted(body_model):
 def test_auto_mirror_copies_the_near_side_for_a_body_that_stays_in_place(body_model, speed, mode):
     # Half a second of history, without a gait period: a body that stays in place (squat,
     # jump) moves its sides alike; a walker's far side is not copied but mirrored.
+    from mjtrack.options import TrackOptions
     from mjtrack.params import resolve
-    from mjtrack.tracker import Tracker
+    from mjtrack.priors import PosePriors
 
-    tracker = Tracker(body_model, resolve(body_model, "full"), fps=30.0)
+    priors = PosePriors(body_model, resolve(body_model, "full"), TrackOptions(), fps=30.0)
+    history = []
     x = body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
     for f in range(16):
         q = body_model.qpos_from_named({"root_z": 0.9})
         q[x] = speed * f / 30.0
-        tracker._history.append(q)
-    assert tracker._mirror_mode()[0] == mode
+        history.append(q)
+    assert priors.mirror_mode(history, None)[0] == mode
 
 
 def test_before_its_period_shows_a_walkers_hidden_swinging_joints_mirror_the_near_ones(body_model):
     # A walker 0.5 s in (too soon for a period): the far hip, shoulder and elbow are pulled to
     # keep the two sides' sum at the start frame's; the far knee, which does not swing like a
     # sine, is left to the image.
+    from mjtrack.options import TrackOptions
     from mjtrack.params import resolve
-    from mjtrack.tracker import Tracker
+    from mjtrack.priors import PosePriors
 
-    tracker = Tracker(body_model, resolve(body_model, "full"), fps=30.0)
+    priors = PosePriors(body_model, resolve(body_model, "full"), TrackOptions(), fps=30.0)
+    history = []
     x = body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
     start = {"root_z": 0.9, "left_hip_flex": -0.2, "right_hip_flex": 0.3, "left_elbow": 0.5}
     for f in range(16):
         q = body_model.qpos_from_named({**start, "right_hip_flex": 0.3 - 0.05 * f})
         q[x] = 1.2 * f / 30.0
-        tracker._history.append(q)
+        history.append(q)
     hidden = np.ones(body_model.model.nbody)
-    L, b, c, _, mode = tracker._pose_priors(tracker._history[-1], hidden)
+    L, b, c, _, (mode, _) = priors.rows(history, None, history[-1], hidden)
     assert mode == "anti-phase"
     dof = {n: i for i, n in enumerate(body_model.dof_names)}
     mirrored = {}
@@ -91,25 +95,29 @@ def test_auto_replay_copies_for_a_body_in_place_and_shifts_for_a_walker(body_mod
 
 def test_auto_mirror_judges_staying_in_place_on_the_last_seconds(body_model):
     # Eight seconds standing, then a second and a half of walking: a walker by now.
+    from mjtrack.options import TrackOptions
     from mjtrack.params import resolve
-    from mjtrack.tracker import Tracker
+    from mjtrack.priors import PosePriors
 
-    tracker = Tracker(body_model, resolve(body_model, "full"), fps=30.0)
+    priors = PosePriors(body_model, resolve(body_model, "full"), TrackOptions(), fps=30.0)
+    history = []
     x = body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
     for f in range(285):
         q = body_model.qpos_from_named({"root_z": 0.9})
         q[x] = max(0, f - 240) * 1.2 / 30.0
-        tracker._history.append(q)
-    assert tracker._mirror_mode()[0] != "copy"
+        history.append(q)
+    assert priors.mirror_mode(history, None)[0] != "copy"
 
 
 def test_a_walkers_far_twist_mirrors_the_near_one_with_the_start_poses_asymmetry(body_model):
     # Once the period shows: far(t+1) = near(t+1 - P/2) for the flexion; the twist, which a
     # side view hardly sees, keeps the start's difference between the sides as well.
+    from mjtrack.options import TrackOptions
     from mjtrack.params import resolve
-    from mjtrack.tracker import Tracker
+    from mjtrack.priors import PosePriors
 
-    tracker = Tracker(body_model, resolve(body_model, "full"), fps=30.0)
+    priors = PosePriors(body_model, resolve(body_model, "full"), TrackOptions(), fps=30.0)
+    history = []
     x = body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
     period = 30
     for f in range(70):
@@ -119,9 +127,9 @@ def test_a_walkers_far_twist_mirrors_the_near_one_with_the_start_poses_asymmetry
             "right_hip_twist": 0.1 * np.cos(phase), "left_hip_twist": 0.3,
         })  # fmt: skip
         q[x] = 1.2 * f / 30.0
-        tracker._history.append(q)
+        history.append(q)
     hidden = np.ones(body_model.model.nbody)
-    L, b, c, _, mode = tracker._pose_priors(tracker._history[-1], hidden)
+    L, b, c, _, (mode, _) = priors.rows(history, None, history[-1], hidden)
     assert mode == "half-period"
     dof = {n: i for i, n in enumerate(body_model.dof_names)}
     # (the mirror's rows come after the pose prior's, so they are the ones kept)
