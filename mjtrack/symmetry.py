@@ -12,6 +12,10 @@ import numpy as np
 
 from .body import SIDES
 
+#: gait_period takes the shortest lag whose autocorrelation peak is at least this fraction of
+#: the highest peak's (not the highest: that is as often twice the period).
+FUNDAMENTAL = 0.85
+
 
 def gait_period(series: np.ndarray, *, min_lag: int, max_lag: int, threshold: float = 0.5):
     """The period of a roughly periodic series, by its autocorrelation, or None.
@@ -43,10 +47,19 @@ def gait_period(series: np.ndarray, *, min_lag: int, max_lag: int, threshold: fl
         return None
     lags = np.arange(min_lag - 1, max_lag + 2)
     ac = np.array([np.sum(x[lag:] * x[: T - lag]) / energy * T / (T - lag) for lag in lags])
+    # The peaks inside the range (a lag at its ends may be on a slope); of those that reach
+    # the threshold, the shortest within FUNDAMENTAL of the highest: a periodic series peaks
+    # again at twice its period, as high give or take noise, and the longer lags' fewer
+    # products make their peaks the noisier.
     inner = ac[1:-1]
-    i = int(np.argmax(inner))
-    if inner[i] < threshold or i in (0, len(inner) - 1):
+    peaks = [
+        i for i in range(1, len(inner) - 1)
+        if inner[i] >= max(inner[i - 1], inner[i + 1], threshold)
+    ]  # fmt: skip
+    if not peaks:
         return None
+    top = max(inner[i] for i in peaks)
+    i = next(i for i in peaks if inner[i] >= FUNDAMENTAL * top)
     a, b, c = ac[i], ac[i + 1], ac[i + 2]
     denom = a - 2 * b + c
     shift = 0.5 * (a - c) / denom if abs(denom) > 1e-12 else 0.0

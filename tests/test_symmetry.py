@@ -14,6 +14,20 @@ def test_gait_period_of_a_periodic_series(period):
     assert gait_period(x, min_lag=10, max_lag=80) == pytest.approx(period, abs=0.3)
 
 
+def test_gait_period_is_the_fundamental_not_twice_it():
+    # Two sides' worth of joints, 33 frames a stride, as long histories go (a stride and a
+    # quarter up to 9 s): the peak at twice the period is as high, give or take the noise, and
+    # it (or a slope at the end of the range) used to be taken, so that the far side followed
+    # the near one in phase (the CMU walk's last 10 frames, a far ankle 0.6 m off).
+    rng = np.random.default_rng(0)
+    for T in range(45, 300, 5):
+        t = np.arange(T)
+        x = np.stack([np.sin(2 * np.pi * t / 33),
+                      0.5 * np.sin(2 * np.pi * t / 33 + 1) + 0.2 * np.sin(4 * np.pi * t / 33)], 1)  # fmt: skip
+        x += rng.normal(0, 0.05, x.shape)
+        assert gait_period(x, min_lag=12, max_lag=75) == pytest.approx(33, abs=1.0), T
+
+
 def test_no_period_in_a_ramp_or_noise():
     t = np.arange(120.0)
     assert gait_period(t, min_lag=10, max_lag=80) is None
