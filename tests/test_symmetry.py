@@ -3,7 +3,17 @@
 import numpy as np
 import pytest
 
+from mjtrack.options import TrackOptions
+from mjtrack.params import resolve
+from mjtrack.priors import PosePriors
 from mjtrack.symmetry import gait_period, joint_pairs, shifted
+
+
+def _full_priors(body_model):
+    """The pose priors of the full profile at 30 fps, and root_x's qpos address (the tests
+    build a history of poses walking along it)."""
+    priors = PosePriors(body_model, resolve(body_model, "full"), TrackOptions(), fps=30.0)
+    return priors, body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
 
 
 @pytest.mark.parametrize("period", [23.0, 33.3, 47.5])
@@ -49,13 +59,8 @@ def test_joint_pairs_and_shifted(body_model):
 def test_auto_mirror_copies_the_near_side_for_a_body_that_stays_in_place(body_model, speed, mode):
     # Half a second of history, without a gait period: a body that stays in place (squat,
     # jump) moves its sides alike; a walker's far side is not copied but mirrored.
-    from mjtrack.options import TrackOptions
-    from mjtrack.params import resolve
-    from mjtrack.priors import PosePriors
-
-    priors = PosePriors(body_model, resolve(body_model, "full"), TrackOptions(), fps=30.0)
+    priors, x = _full_priors(body_model)
     history = []
-    x = body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
     for f in range(16):
         q = body_model.qpos_from_named({"root_z": 0.9})
         q[x] = speed * f / 30.0
@@ -67,13 +72,8 @@ def test_before_its_period_shows_a_walkers_hidden_swinging_joints_mirror_the_nea
     # A walker 0.5 s in (too soon for a period): the far hip, shoulder and elbow are pulled to
     # keep the two sides' sum at the start frame's; the far knee, which does not swing like a
     # sine, is left to the image.
-    from mjtrack.options import TrackOptions
-    from mjtrack.params import resolve
-    from mjtrack.priors import PosePriors
-
-    priors = PosePriors(body_model, resolve(body_model, "full"), TrackOptions(), fps=30.0)
+    priors, x = _full_priors(body_model)
     history = []
-    x = body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
     start = {"root_z": 0.9, "left_hip_flex": -0.2, "right_hip_flex": 0.3, "left_elbow": 0.5}
     for f in range(16):
         q = body_model.qpos_from_named({**start, "right_hip_flex": 0.3 - 0.05 * f})
@@ -109,13 +109,8 @@ def test_auto_replay_copies_for_a_body_in_place_and_shifts_for_a_walker(body_mod
 
 def test_auto_mirror_judges_staying_in_place_on_the_last_seconds(body_model):
     # Eight seconds standing, then a second and a half of walking: a walker by now.
-    from mjtrack.options import TrackOptions
-    from mjtrack.params import resolve
-    from mjtrack.priors import PosePriors
-
-    priors = PosePriors(body_model, resolve(body_model, "full"), TrackOptions(), fps=30.0)
+    priors, x = _full_priors(body_model)
     history = []
-    x = body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
     for f in range(285):
         q = body_model.qpos_from_named({"root_z": 0.9})
         q[x] = max(0, f - 240) * 1.2 / 30.0
@@ -126,13 +121,8 @@ def test_auto_mirror_judges_staying_in_place_on_the_last_seconds(body_model):
 def test_a_walkers_far_twist_mirrors_the_near_one_with_the_start_poses_asymmetry(body_model):
     # Once the period shows: far(t+1) = near(t+1 - P/2) for the flexion; the twist, which a
     # side view hardly sees, keeps the start's difference between the sides as well.
-    from mjtrack.options import TrackOptions
-    from mjtrack.params import resolve
-    from mjtrack.priors import PosePriors
-
-    priors = PosePriors(body_model, resolve(body_model, "full"), TrackOptions(), fps=30.0)
+    priors, x = _full_priors(body_model)
     history = []
-    x = body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
     period = 30
     for f in range(70):
         phase = 2 * np.pi * f / period
