@@ -10,8 +10,12 @@ Two suites:
   clips: with and without equalised constraints (5.1), with and without prediction (5.2), one
   iteration against iterating (5.3), forward against backward tracking (6.3).
 
-Sequences are synthesised once into a work folder and reused. Each table is printed as Markdown
-and can be written as Markdown and CSV.
+Sequences are synthesised once into a work folder and reused. With several seeds (the person's
+and the scene's textures, and the clutter's path, differ by seed), each row gives the mean over
+the seeds' sequences and a last column lists each seed's MPJPE: tracking is deterministic for
+one sequence, but a small change of input can move it far either way, so a figure of one seed
+says little on its own. Each table is printed as Markdown and can be written as Markdown and
+CSV.
 """
 
 from __future__ import annotations
@@ -86,14 +90,37 @@ def measure(seq_dir: Path, params: str, *, options=None, direction=None, start=N
     }
 
 
+def measure_seeds(seq_dirs: list[Path], params: str, **kw) -> dict:
+    """:func:`measure` on each of ``seq_dirs`` (one per seed): the means of the figures (fps
+    and the stages' times too), with each one's MPJPE as ``mpjpe_seeds``."""
+    ms = [measure(d, params, **kw) for d in seq_dirs]
+    out = {
+        k: float(np.mean([m[k] for m in ms]))
+        for k in ("joint", "mpjpe", "root", "past", "fps", "wall")
+    }
+    out["params"], out["frames"] = ms[0]["params"], ms[0]["frames"]
+    out["stages"] = np.mean([m["stages"] for m in ms], axis=0)
+    out["mpjpe_seeds"] = [m["mpjpe"] for m in ms]
+    return out
+
+
 def _fmt(value: float, digits: int) -> str:
     """A figure, or "-" where there is none (no keypoint or joint explained by the profile)."""
     return "-" if not np.isfinite(value) else f"{value:.{digits}f}"
 
 
 def _row(name, size, condition, m) -> list:
-    return [name, size, condition, m["params"], m["frames"], _fmt(m["joint"], 2), _fmt(m["mpjpe"], 1),
-            _fmt(m["root"], 1), m["past"], _fmt(m["fps"], 0)] + [_fmt(v, 2) for v in m["stages"]]  # fmt: skip
+    one = len(m["mpjpe_seeds"]) == 1  # (several: past 10 deg is a mean, and each MPJPE follows)
+    row = [name, size, condition, m["params"], m["frames"], _fmt(m["joint"], 2), _fmt(m["mpjpe"], 1),
+           _fmt(m["root"], 1), int(m["past"]) if one else _fmt(m["past"], 1), _fmt(m["fps"], 0)]  # fmt: skip
+    row += [_fmt(v, 2) for v in m["stages"]]
+    if not one:
+        row.append("/".join(_fmt(v, 1) for v in m["mpjpe_seeds"]))
+    return row
+
+
+def _columns(first: list[str], seeds) -> list[str]:
+    return [*first, *FIGURES] + (["MPJPE per seed (mm)"] if len(seeds) > 1 else [])
 
 
 def markdown(columns, rows) -> str:
@@ -103,6 +130,8 @@ def markdown(columns, rows) -> str:
 
 
 def _sequence(work: Path, name: str, size: tuple[int, int], frames: int, **kw) -> Path:
+    if kw.get("seed") == 0:
+        del kw["seed"]  # (seed 0's folders keep the names they had before seeds)
     tag = "_".join(
         f"{k}{v}" for k, v in sorted(kw.items()) if k not in ("mocap", "skeleton", "motion")
     )
@@ -112,39 +141,43 @@ def _sequence(work: Path, name: str, size: tuple[int, int], frames: int, **kw) -
     return seq
 
 
-def procedural_suite(work: Path, sizes, profiles, frames: int, log=print):
+def procedural_suite(work: Path, sizes, profiles, frames: int, log=print, seeds=(0,)):
     rows = []
     for motion in MOTIONS:
         for size in sizes:
-            seq = _sequence(work, motion, size, frames, motion=motion)
+            seqs = [_sequence(work, motion, size, frames, motion=motion, seed=s) for s in seeds]
             for profile in profiles:
-                params = Sequence(seq).track_settings["params"] if profile == "paper" else profile
-                m = measure(seq, params)
+                params = (
+                    Sequence(seqs[0]).track_settings["params"] if profile == "paper" else profile
+                )
+                m = measure_seeds(seqs, params)
                 rows.append(_row(motion, f"{size[0]}x{size[1]}", params, m))
-                log(f"# {motion} {size[0]}x{size[1]} {params}: {m['wall']:.1f} s")
-    return ["motion", "size", "profile", *FIGURES], rows
+                log(f"# {motion} {size[0]}x{size[1]} {params}: {m['wall']:.1f} s a seed")
+    return _columns(["motion", "size", "profile"], seeds), rows
 
 
-def mocap_suite(work: Path, clips, sizes, frames: int, log=print):
+def mocap_suite(work: Path, clips, sizes, frames: int, log=print, seeds=(0,)):
     rows, comparisons = [], []
     for clip, skeleton in clips:
         for size in sizes:
             for condition, kw in CONDITIONS.items():
-                seq = _sequence(work, clip.stem, size, frames, mocap=clip, skeleton=skeleton, **kw)
-                m = measure(seq, "full")
+                seqs = [_sequence(work, clip.stem, size, frames, mocap=clip, skeleton=skeleton,
+                                  seed=s, **kw) for s in seeds]  # fmt: skip
+                m = measure_seeds(seqs, "full")
                 rows.append(_row(clip.stem, f"{size[0]}x{size[1]}", condition, m))
-                log(f"# {clip.stem} {size[0]}x{size[1]} {condition}: {m['wall']:.1f} s")
-        seq = _sequence(work, clip.stem, sizes[0], frames, mocap=clip, skeleton=skeleton)
-        last = len(Sequence(seq).frames) - 1
+                log(f"# {clip.stem} {size[0]}x{size[1]} {condition}: {m['wall']:.1f} s a seed")
+        seqs = [_sequence(work, clip.stem, sizes[0], frames, mocap=clip, skeleton=skeleton, seed=s)
+                for s in seeds]  # fmt: skip
+        last = len(Sequence(seqs[0]).frames) - 1
         for name, (options, direction) in COMPARISONS.items():
             start = last if direction == "backward" else None
-            m = measure(seq, "full", options=options, direction=direction, start=start)
+            m = measure_seeds(seqs, "full", options=options, direction=direction, start=start)
             comparisons.append(_row(clip.stem, f"{sizes[0][0]}x{sizes[0][1]}", name, m))
-            log(f"# {clip.stem} {name}: {m['wall']:.1f} s")
+            log(f"# {clip.stem} {name}: {m['wall']:.1f} s a seed")
     return (
-        ["clip", "size", "condition", *FIGURES],
+        _columns(["clip", "size", "condition"], seeds),
         rows,
-        ["clip", "size", "variant", *FIGURES],
+        _columns(["clip", "size", "variant"], seeds),
         comparisons,
     )
 

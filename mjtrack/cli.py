@@ -28,6 +28,16 @@ def _size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def _seeds(text: str) -> tuple[int, ...]:
+    try:
+        seeds = tuple(int(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seeds such as 0,1,2,3, got {text!r}") from None
+    if any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"seeds {text}: each a distinct integer >= 0")
+    return seeds
+
+
 def _positive_int(text: str) -> int:
     try:
         v = int(text)
@@ -143,6 +153,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--profiles", default="paper,full", help="procedural suite: profiles")
     b.add_argument("--frames", type=int, default=None,
                    help="frames per sequence (procedural 300; clips: all, 0)")  # fmt: skip
+    b.add_argument("--seeds", type=_seeds, default=(0,),
+                   help="comma-separated seeds: each row is the mean over them (default 0)")  # fmt: skip
     b.add_argument("--work", type=Path, default=Path("mjtrack-bench"), help="sequence cache")
     b.add_argument("--markdown", type=Path, default=None)
     b.add_argument("--csv", type=Path, default=None)
@@ -409,7 +421,7 @@ def _bench(args) -> int:
     tables = []
     if args.suite in ("procedural", "all"):
         cols, rows = bench.procedural_suite(args.work, sizes, args.profiles.split(","),
-                                            args.frames or 300, log=log)  # fmt: skip
+                                            args.frames or 300, log=log, seeds=args.seeds)  # fmt: skip
         tables.append(("procedural motions", cols, rows))
     if args.suite in ("mocap", "all"):
         clips = bench.clips_in(args.clips) if args.clips else bench.default_clips()
@@ -421,7 +433,7 @@ def _bench(args) -> int:
             log("# no motion capture clips (../shared/data/mocap is absent): procedural only")
         else:
             cols, rows, ccols, crows = bench.mocap_suite(
-                args.work, clips, sizes, args.frames or 0, log=log
+                args.work, clips, sizes, args.frames or 0, log=log, seeds=args.seeds
             )
             tables.append(("motion capture clips, full profile", cols, rows))
             tables.append(("the paper's comparisons (clean, full profile)", ccols, crows))

@@ -140,6 +140,25 @@ def test_bench_prints_and_writes_its_table(tmp_path, capsys):
         assert all(c.replace(".", "").isdigit() for c in cells[3:]), cells
 
 
+def test_bench_over_several_seeds_gives_their_means(tmp_path, capsys):
+    status, out, _ = run_cli(
+        capsys, "bench", "--suite", "procedural", "--sizes", "96x72", "--profiles", "walk",
+        "--frames", "4", "--work", tmp_path / "work", "--seeds", "0,1", "-q",
+    )  # fmt: skip
+    assert status == 0
+    assert "MPJPE per seed (mm)" in out
+    rows = [line for line in out.splitlines() if line.startswith("| ") and "96x72" in line]
+    assert len(rows) == 4
+    for r in rows:
+        cells = [c.strip() for c in r.split("|")[1:-1]]
+        per_seed = [float(v) for v in cells[-1].split("/")]
+        assert len(per_seed) == 2
+        assert float(cells[6]) == pytest.approx(sum(per_seed) / 2, abs=0.051)
+    # seed 0 keeps the folder it always had; seed 1 is synthesised beside it
+    assert (tmp_path / "work" / "walk_96x72_4").is_dir()
+    assert (tmp_path / "work" / "walk_96x72_4_seed1").is_dir()
+
+
 def test_bench_cells_without_a_figure_say_so():
     from mjtrack.bench import _fmt
 
