@@ -159,6 +159,10 @@ class TrackOptions:
         Where a knee or elbow comes back into view after being hidden, search its angle for
         where its anchors (the start frame's appearance) match best (see
         :meth:`Tracker._reacquire`); needs ``anchor`` on.
+    find_limbs : bool
+        Where a leg's start-frame print no longer shows where the model has it (it has slipped
+        off the person), search its hip flexion and knee over their ranges for where the
+        print shows best (see :meth:`Tracker._find_limbs`); needs ``anchor`` on.
     seed_step, seed_range : float, int
         The grid tried for each distal link's velocity when the start is poor: ``seed_range``
         steps of ``seed_step`` rad per frame either side of the estimate.
@@ -217,6 +221,7 @@ class TrackOptions:
     anchor_depth_tol: float = 0.02
     anchor_squeeze: float = 0.2
     reacquire: bool = True
+    find_limbs: bool = True
     seed_step: float = 0.06
     seed_range: int = 8
     seed: int = 0

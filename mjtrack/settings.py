@@ -152,6 +152,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "anchor_depth_tol": _number(0, 1, lo_open=True),
         "anchor_squeeze": _number(0, 1e3),
         "reacquire": _boolean,
+        "find_limbs": _boolean,
         "seed_step": _number(0, 1, lo_open=True),
         "seed_range": _integer(0, 50),
         "seed": _integer(0),

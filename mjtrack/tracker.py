@@ -27,6 +27,7 @@ import cv2
 import mujoco
 import numpy as np
 
+from .body import SIDES
 from .camera import Camera
 from .images import bilinear, smoothed_stack
 from .jacobian import brightness_rows, group_rows, group_slices, point_jacobians
@@ -68,6 +69,16 @@ REACQUIRE_STEP = 0.07
 REACQUIRE_GAIN = 0.2
 REACQUIRE_NCC = 0.5
 REACQUIRE_POINTS = 15
+#: A leg whose start-frame print correlates below LIMB_LOST with frame t+1 where the model has
+#: it has slipped off the person: its hip flexion and knee are searched over their ranges,
+#: LIMB_STEP apart, for where the print correlates at least LIMB_FOUND, and LIMB_GAIN more
+#: (see Tracker._find_limbs) ...
+LIMB_LOST = 0.4
+LIMB_FOUND = 0.8
+LIMB_GAIN = 0.3
+LIMB_STEP = math.radians(10.0)
+#: ... where at least this share of the points the start frame saw of it are seen.
+LIMB_SEEN = 0.5
 REACQUIRE_LEVEL = -1
 #: Grid step (pixels) of the silhouette refinement's overlap score.
 REFINE_STRIDE = 3
@@ -296,6 +307,13 @@ class Tracker:
         # The links re-acquired when they come back into view: knees and elbows (a foot shows
         # too few points to judge by).
         self._reacquirable = np.array([n.endswith(("knee", "elbow")) for n in params.names])
+        # The legs searched for when they slip off the person: (hip flexion, knee) parameters.
+        names = list(params.names)
+        self._limb_pairs = [
+            (names.index(f"{side}_hip_flex"), names.index(f"{side}_knee"))
+            for side in SIDES
+            if f"{side}_hip_flex" in names and f"{side}_knee" in names
+        ]
         # Each body and the bodies below it (a link moves them all).
         self._subtree = [
             [c for c in range(m.nbody) if self._below(m, c, b)] for b in range(m.nbody)
@@ -1068,6 +1086,12 @@ class Tracker:
                 moved.extend(bodies)
         if not moved:
             return cur, 0
+        return self._solve_moved(p, cur, vel, moved)
+
+    def _solve_moved(self, p: _Problem, cur: _Eval, vel: np.ndarray, moved: list):
+        """Solve again from parameter velocity ``vel``, where links (bodies ``moved``) were
+        put elsewhere than ``cur`` had them: without their frame-t rows, whose templates were
+        sampled where the model had them."""
         levels = []
         for lv in p.levels:
             frame_rows = (lv.samples.kind == 0) & np.isin(lv.samples.bodies, moved)
@@ -1075,6 +1099,84 @@ class Tracker:
         r_prior = np.where(vel != cur.vel, vel, p.r_prior)
         p = dataclasses.replace(p, levels=levels, r=vel, r_prior=r_prior)
         return self._coarse_to_fine(p, vel, None)
+
+    def _find_limbs(self, p: _Problem, cur: _Eval) -> tuple[_Eval, int]:
+        """Find legs that have slipped off the person.
+
+        Once a leg is off the person (caught on a staircase's pattern, say), the frame-to-frame
+        rows hold it there: their templates are sampled where the model has it. It may then
+        rest at its joints' range ends for the rest of the run. The start frame's print tells:
+        where the model has the leg, frame t+1 does not show it (a correlation under
+        LIMB_LOST at the coarsest scale, see :meth:`_print_match`). Then the hip's flexion
+        and the knee are searched over their ranges, LIMB_STEP apart and then a third of that
+        around the best, scored by the print of the thigh and the links below it at the
+        coarsest scale. Where the best shows the print at the finest scale (where it peaks
+        sharply) with a correlation of LIMB_FOUND, and LIMB_GAIN more than the current pose
+        does, the frame is solved again from there (see :meth:`_solve_moved`).
+
+        Not once the body has turned by ANCHOR_TURN since the anchor's reference frame: the
+        camera then sees the print from another side. (Arms were tried too: a far arm beside
+        the trunk shows the trunk's print as well as its own, and went astray.)
+        Returns ``cur`` itself (and 0 iterations) when no leg moved.
+        """
+        if self._turn_since_reference(p.q_t) > ANCHOR_TURN:
+            return cur, 0
+        coarse, fine = p.levels[0], p.levels[-1]
+        iu, iv = self._ref.uv[:, 0].astype(int), self._ref.uv[:, 1].astype(int)
+        values = {lv.sigma: self._stack("ref", self._ref_image, lv.sigma)[iv, iu, 0]
+                  for lv in (coarse, fine)}  # fmt: skip
+        vel = cur.vel.copy()
+        moved = []
+        for upper, middle in self._limb_pairs:
+            bodies = self._subtree[self._param_body[upper]]
+            rows = np.flatnonzero(np.isin(self._ref.bodies, bodies))
+            if len(rows) < REACQUIRE_POINTS:
+                continue
+            found = self._search_leg(p, vel, (upper, middle), rows, values)
+            if found is not None:
+                vel[[upper, middle]] = found
+                moved.extend(bodies)
+        if not moved:
+            return cur, 0
+        return self._solve_moved(p, cur, vel, moved)
+
+    def _search_leg(self, p: _Problem, vel: np.ndarray, pair: tuple[int, int], rows, values):
+        """The velocities (2,) of parameters ``pair`` (hip flexion, knee) that put the leg
+        where its print (anchor ``rows``) shows, or None where it shows where it is, or
+        nowhere much better (see :meth:`_find_limbs`). ``values``: the print at each level's
+        smoothing, by sigma."""
+        m = self.model.model
+        coarse, fine = p.levels[0], p.levels[-1]
+        need = max(REACQUIRE_POINTS, LIMB_SEEN * len(rows))
+        jnts = [int(m.dof_jntid[self.params._dofs[i]]) for i in pair]
+        lo, hi = m.jnt_range[jnts, 0], m.jnt_range[jnts, 1]
+        base = p.q_t[m.jnt_qposadr[jnts]]  # (hinges: a step moves them by vel)
+
+        def match(angles, lv: _Level) -> tuple[float, int]:
+            trial = vel.copy()
+            if angles is not None:
+                trial[list(pair)] = np.asarray(angles) - base
+            q = self._moved(p.q_t, trial)
+            return self._print_match(q, rows, p.cam1, lv.stack1, values[lv.sigma])
+
+        def score(a: float, b: float) -> tuple[float, float, float]:
+            ncc, n = match((a, b), coarse)
+            return (ncc if n >= need else -1.0), a, b
+
+        now, n = match(None, coarse)
+        if n < need or now >= LIMB_LOST:
+            return None
+        grid = [np.arange(lo[k], hi[k] + 1e-9, LIMB_STEP) for k in range(2)]
+        best = max(score(a, b) for a in grid[0] for b in grid[1])
+        near = LIMB_STEP / 3 * np.arange(-2, 3)
+        best = max([best, *(score(a, b)
+                            for a in np.clip(best[1] + near, lo[0], hi[0])
+                            for b in np.clip(best[2] + near, lo[1], hi[1]))])  # fmt: skip
+        fine_now, _ = match(None, fine)
+        fine_best, n = match(best[1:], fine)
+        if n >= need and fine_best >= max(LIMB_FOUND, fine_now + LIMB_GAIN):
+            return np.array(best[1:]) - base
+        return None
 
     # ------------------------------------------------------------------ one frame
     def step(
@@ -1244,6 +1346,10 @@ class Tracker:
         if o.reacquire and anchors is not None and back.any():
             cur, it3 = self._reacquire(prob, cur, np.flatnonzero(back))
             iters += it3
+            residual = math.sqrt(cur.loss)
+        if o.find_limbs and anchors is not None and self._limb_pairs:
+            cur, it4 = self._find_limbs(prob, cur)
+            iters += it4
             residual = math.sqrt(cur.loss)
         vel = cur.vel
         cond = float("inf")

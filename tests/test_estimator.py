@@ -149,6 +149,30 @@ def test_a_link_back_in_view_is_found_where_its_start_print_is(body_model, scene
         assert err > 15.0, err
 
 
+@pytest.mark.parametrize("find_limbs", [True, False])
+def test_a_leg_off_the_person_is_found_where_its_start_print_is(body_model, scene, find_limbs):
+    """The near leg's hip 40 degrees and knee 30 degrees off, at their ranges' ends (a leg
+    caught on the background): frame t+1 does not show its start print there, and the
+    search over the hip and knee finds where it does."""
+    pset = resolve(body_model, "walk", side="right")
+    q0, _, _, img0, _, cam = two_frames(body_model, scene, pset, {})
+    hip, knee = (body_model.model.joint(n).qposadr[0] for n in ("right_hip_flex", "right_knee"))
+    wrong = q0.copy()
+    wrong[hip] -= math.radians(40)
+    wrong[knee] -= math.radians(30)
+    body_model.clip_to_range(wrong)
+    options = TrackOptions(find_limbs=find_limbs, reacquire=False)
+    tracker = Tracker(body_model, pset, options=options)
+    tracker.begin(img0, q0, cam)  # the start frame, aligned
+    zero = np.zeros(len(pset))
+    q1, _, _ = tracker.step(1, wrong, (img0, img0), (cam, cam), zero, keys=(0, 0))
+    err = max(abs(math.degrees(q1[a] - q0[a])) for a in (hip, knee))
+    if find_limbs:
+        assert err < 4.0, err
+    else:
+        assert err > 15.0, err
+
+
 def test_a_link_that_comes_out_over_several_frames_is_back_in_view_once(body_model):
     """A shin comes out from behind the other leg over a few frames: it is back in view in
     the frame its hiddenness passes under REAPPEAR[1], however slowly it fell from over
