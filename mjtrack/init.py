@@ -39,6 +39,11 @@ HEADING = 4.0
 #: anchors hold it; dropping them as the estimate turned let the model spin round where the
 #: shared walk's person stops (1 of 3 row-sampling seeds turned 180 degrees).
 ANCHOR_SQUEEZE = 0.0
+#: The search for legs off the person that init writes for real video
+#: (TrackOptions.find_limbs): off. A real person's print shows less steadily than a synthetic
+#: one, so the search runs often and in vain (the shared walk: 40 searches, 2 taken, IoU
+#: 0.813 -> 0.812, 20% slower), and the silhouette rows tie the legs to the person there.
+FIND_LIMBS = False
 
 #: The person's height in pixels that init has the frames tracked at (``[track] work_size``):
 #: the silhouette is only as exact as its pixels. On the shared 720p walk (the person 400 px
@@ -137,6 +142,7 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
         "body": {"model": "bundled", "height": float(height), "size": dims},
         "track": {"params": "full", "start": int(frame), "direction": "both", "silhouette": 1.0,
                   "refine": REFINE, "heading": HEADING, "anchor_squeeze": ANCHOR_SQUEEZE,
+                  "find_limbs": FIND_LIMBS,
                   "work_size": work_size(W, H, bottom - top)},
         "pose": {k: round(v, 3) for k, v in model.named(q, degrees=True).items()},
     }  # fmt: skip

@@ -69,17 +69,18 @@ REACQUIRE_STEP = 0.07
 REACQUIRE_GAIN = 0.2
 REACQUIRE_NCC = 0.5
 REACQUIRE_POINTS = 15
+REACQUIRE_LEVEL = -1
 #: A leg whose start-frame print correlates below LIMB_LOST with frame t+1 where the model has
 #: it has slipped off the person: its hip flexion and knee are searched over their ranges,
-#: LIMB_STEP apart, for where the print correlates at least LIMB_FOUND, and LIMB_GAIN more
-#: (see Tracker._find_limbs) ...
+#: LIMB_STEP apart, the LIMB_CANDIDATES best refined, for where the print correlates at least
+#: LIMB_FOUND, and LIMB_GAIN more than around the current pose (see Tracker._find_limbs) ...
 LIMB_LOST = 0.4
 LIMB_FOUND = 0.8
 LIMB_GAIN = 0.3
 LIMB_STEP = math.radians(10.0)
+LIMB_CANDIDATES = 4
 #: ... where at least this share of the points the start frame saw of it are seen.
 LIMB_SEEN = 0.5
-REACQUIRE_LEVEL = -1
 #: Grid step (pixels) of the silhouette refinement's overlap score.
 REFINE_STRIDE = 3
 #: Distances from the person's pixels count up to this, pixels.
@@ -1108,11 +1109,12 @@ class Tracker:
         rest at its joints' range ends for the rest of the run. The start frame's print tells:
         where the model has the leg, frame t+1 does not show it (a correlation under
         LIMB_LOST at the coarsest scale, see :meth:`_print_match`). Then the hip's flexion
-        and the knee are searched over their ranges, LIMB_STEP apart and then a third of that
-        around the best, scored by the print of the thigh and the links below it at the
-        coarsest scale. Where the best shows the print at the finest scale (where it peaks
-        sharply) with a correlation of LIMB_FOUND, and LIMB_GAIN more than the current pose
-        does, the frame is solved again from there (see :meth:`_solve_moved`).
+        and the knee are searched over their ranges, LIMB_STEP apart, scored by the print of
+        the thigh and the links below it at the coarsest scale. The LIMB_CANDIDATES best are
+        refined there (a third of the step) and then at the finest scale, where the print
+        peaks sharply (a ninth). Where the best shows it with a correlation of LIMB_FOUND,
+        and LIMB_GAIN more than the pose a ninth of a step or two from the current one does,
+        the frame is solved again from there (see :meth:`_solve_moved`).
 
         Not once the body has turned by ANCHOR_TURN since the anchor's reference frame: the
         camera then sees the print from another side. (Arms were tried too: a far arm beside
@@ -1142,8 +1144,8 @@ class Tracker:
 
     def _search_leg(self, p: _Problem, vel: np.ndarray, pair: tuple[int, int], rows, values):
         """The velocities (2,) of parameters ``pair`` (hip flexion, knee) that put the leg
-        where its print (anchor ``rows``) shows, or None where it shows where it is, or
-        nowhere much better (see :meth:`_find_limbs`). ``values``: the print at each level's
+        where its print (anchor ``rows``) shows (see :meth:`_find_limbs`), or None where it
+        shows where the leg is, or nowhere much better. ``values``: the print at each level's
         smoothing, by sigma."""
         m = self.model.model
         coarse, fine = p.levels[0], p.levels[-1]
@@ -1159,22 +1161,29 @@ class Tracker:
             q = self._moved(p.q_t, trial)
             return self._print_match(q, rows, p.cam1, lv.stack1, values[lv.sigma])
 
-        def score(a: float, b: float) -> tuple[float, float, float]:
-            ncc, n = match((a, b), coarse)
+        def score(a: float, b: float, lv: _Level = coarse) -> tuple[float, float, float]:
+            ncc, n = match((a, b), lv)
             return (ncc if n >= need else -1.0), a, b
+
+        def around(best, step: float, lv: _Level = coarse):
+            near = step * np.arange(-2, 3)
+            return max([best, *(score(a, b, lv)
+                                for a in np.clip(best[1] + near, lo[0], hi[0])
+                                for b in np.clip(best[2] + near, lo[1], hi[1]))])  # fmt: skip
 
         now, n = match(None, coarse)
         if n < need or now >= LIMB_LOST:
             return None
         grid = [np.arange(lo[k], hi[k] + 1e-9, LIMB_STEP) for k in range(2)]
-        best = max(score(a, b) for a in grid[0] for b in grid[1])
-        near = LIMB_STEP / 3 * np.arange(-2, 3)
-        best = max([best, *(score(a, b)
-                            for a in np.clip(best[1] + near, lo[0], hi[0])
-                            for b in np.clip(best[2] + near, lo[1], hi[1]))])  # fmt: skip
-        fine_now, _ = match(None, fine)
-        fine_best, n = match(best[1:], fine)
-        if n >= need and fine_best >= max(LIMB_FOUND, fine_now + LIMB_GAIN):
+        ranked = sorted((score(a, b) for a in grid[0] for b in grid[1]), reverse=True)
+        # The few best at the coarsest scale, each refined there and then at the finest,
+        # where the print's correlation peaks sharply; and around the current pose (which
+        # may be a little off only).
+        step = LIMB_STEP / 9
+        best = max(around(score(*around(c, LIMB_STEP / 3)[1:], fine), step, fine)
+                   for c in ranked[:LIMB_CANDIDATES])  # fmt: skip
+        fine_now = around(score(*(base + vel[list(pair)]), fine), step, fine)[0]
+        if best[0] >= max(LIMB_FOUND, fine_now + LIMB_GAIN):
             return np.array(best[1:]) - base
         return None
 
