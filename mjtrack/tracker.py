@@ -368,6 +368,7 @@ class Tracker:
         self.lost = False
         self._low_support = 0  # frames in a row with too little support
         self._floor_z = None
+        self._legs_off = 0  # legs off the person in the last frame (see _find_limbs)
         if image is not None:
             self._history.append(q.copy())
             self.set_reference(image, q, camera)
@@ -468,12 +469,14 @@ class Tracker:
         inter, union, _ = _grid_overlap(maps, self.masks(frame))
         return inter / union if union > 0 else 0.0
 
-    def _status(self, residual, level, support, pushed, q_next) -> str:
-        """ok, degraded or lost, from the residual against its running level, the support and
+    def _status(self, residual, level, support, pushed, q_next, legs_off=False) -> str:
+        """ok, degraded or lost, from the residual against its running level, the support,
         whether the step pushed a joint past its range by more than ``range_slack`` (a
-        straight knee resting at its limit is no sign of trouble); once lost, a run stays
-        lost. (The condition number of the image rows
-        alone is logged and warned about, not counted: the priors hold what it leaves open.)"""
+        straight knee resting at its limit is no sign of trouble) and whether a leg is off
+        the person where the search found it nowhere (``legs_off``, see
+        :meth:`_find_limbs`); once lost, a run stays lost. (The condition number of the image
+        rows alone is logged and warned about, not counted: the priors hold what it leaves
+        open.)"""
         o = self.options
         if self.lost or not math.isfinite(residual) or not np.all(np.isfinite(q_next)):
             self.lost = True
@@ -488,9 +491,10 @@ class Tracker:
         jumped = level is not None and residual > o.jump * level
         if jumped or support < o.degraded_support or pushed:
             return "degraded"
-        # Only frames that are fine feed the running levels.
+        # Only frames that are fine feed the running levels (a leg off the person leaves the
+        # residual of the rest as it is).
         self._residual_level.append(residual)
-        return "ok"
+        return "degraded" if legs_off else "ok"
 
     def _hidden(self, maps, data: mujoco.MjData, camera: Camera) -> np.ndarray:
         """(nbody,) how hidden each body is in frame t: 1 - its pixels / its unhidden area."""
@@ -1116,6 +1120,9 @@ class Tracker:
         and LIMB_GAIN more than the pose a ninth of a step or two from the current one does,
         the frame is solved again from there (see :meth:`_solve_moved`).
 
+        A leg whose print shows neither where the model has it (at the finest scale either)
+        nor anywhere the search looked is counted in ``_legs_off``: the frame is degraded.
+
         Not once the body has turned by ANCHOR_TURN since the anchor's reference frame: the
         camera then sees the print from another side. (Arms were tried too: a far arm beside
         the trunk shows the trunk's print as well as its own, and went astray.)
@@ -1135,7 +1142,9 @@ class Tracker:
             if len(rows) < REACQUIRE_POINTS:
                 continue
             found = self._search_leg(p, vel, (upper, middle), rows, values)
-            if found is not None:
+            if found is False:  # off the person, and nowhere better
+                self._legs_off += 1
+            elif found is not None:
                 vel[[upper, middle]] = found
                 moved.extend(bodies)
         if not moved:
@@ -1144,9 +1153,10 @@ class Tracker:
 
     def _search_leg(self, p: _Problem, vel: np.ndarray, pair: tuple[int, int], rows, values):
         """The velocities (2,) of parameters ``pair`` (hip flexion, knee) that put the leg
-        where its print (anchor ``rows``) shows (see :meth:`_find_limbs`), or None where it
-        shows where the leg is, or nowhere much better. ``values``: the print at each level's
-        smoothing, by sigma."""
+        where its print (anchor ``rows``) shows (see :meth:`_find_limbs`); None where it
+        shows where the leg is (also at the finest scale, near the current pose), or nowhere
+        much better; False where it shows neither there nor anywhere: the leg is off the
+        person. ``values``: the print at each level's smoothing, by sigma."""
         m = self.model.model
         coarse, fine = p.levels[0], p.levels[-1]
         need = max(REACQUIRE_POINTS, LIMB_SEEN * len(rows))
@@ -1185,7 +1195,7 @@ class Tracker:
         fine_now = around(score(*(base + vel[list(pair)]), fine), step, fine)[0]
         if best[0] >= max(LIMB_FOUND, fine_now + LIMB_GAIN):
             return np.array(best[1:]) - base
-        return None
+        return False if fine_now < LIMB_LOST else None
 
     # ------------------------------------------------------------------ one frame
     def step(
@@ -1356,6 +1366,7 @@ class Tracker:
             cur, it3 = self._reacquire(prob, cur, np.flatnonzero(back))
             iters += it3
             residual = math.sqrt(cur.loss)
+        self._legs_off = 0
         if o.find_limbs and anchors is not None and self._limb_pairs:
             cur, it4 = self._find_limbs(prob, cur)
             iters += it4
@@ -1389,7 +1400,7 @@ class Tracker:
             support = self._overlap(q_next, cam1, f1)
         else:
             support = self._support(prob, cur)
-        status = self._status(residual, level, support, pushed, q_next)
+        status = self._status(residual, level, support, pushed, q_next, self._legs_off > 0)
         if self._ref is not None and status == "ok" and self._settled_after_turn(q_next):
             self.set_reference(images[1], q_next, cam1, frame=f1)
         t4 = time.perf_counter()

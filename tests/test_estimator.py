@@ -173,6 +173,26 @@ def test_a_leg_off_the_person_is_found_where_its_start_print_is(body_model, scen
         assert err > 15.0, err
 
 
+@pytest.mark.parametrize("find_limbs", [True, False])
+def test_a_leg_whose_print_shows_nowhere_degrades_the_frame(body_model, scene, find_limbs):
+    """The near leg's print wiped out of frame t+1 (noise where its shin and foot are): the
+    search finds it nowhere, and the frame says so; without the search it is "ok"."""
+    pset = resolve(body_model, "walk", side="right")
+    q0, _, _, img0, _, cam = two_frames(body_model, scene, pset, {})
+    d = body_model.kinematics(q0)
+    uv = cam.project(np.array([d.site_xpos[body_model.site_names.index(n)]
+                               for n in ("right_knee", "right_ankle", "right_toe")]))  # fmt: skip
+    (u0, v0), (u1, v1) = uv.min(axis=0).astype(int) - 12, uv.max(axis=0).astype(int) + 12
+    img1 = img0.copy()
+    rng = np.random.default_rng(0)
+    img1[v0:v1, u0:u1] = rng.uniform(0, 255, (v1 - v0, u1 - u0)).astype(img1.dtype)
+    tracker = Tracker(body_model, pset, options=TrackOptions(find_limbs=find_limbs))
+    tracker.begin(img0, q0, cam)
+    zero = np.zeros(len(pset))
+    _, _, log = tracker.step(1, q0, (img0, img1), (cam, cam), zero, keys=(0, 1))
+    assert log.status == ("degraded" if find_limbs else "ok"), log
+
+
 def test_a_link_that_comes_out_over_several_frames_is_back_in_view_once(body_model):
     """A shin comes out from behind the other leg over a few frames: it is back in view in
     the frame its hiddenness passes under REAPPEAR[1], however slowly it fell from over
