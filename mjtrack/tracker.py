@@ -79,6 +79,9 @@ LIMB_FOUND = 0.8
 LIMB_GAIN = 0.3
 LIMB_STEP = math.radians(10.0)
 LIMB_CANDIDATES = 4
+#: A leg searched for in vain is not searched for again for this long, s (it is still
+#: where the print does not show, and a search costs 0.1-0.5 s).
+LIMB_WAIT = 0.1
 #: ... where at least this share of the points the start frame saw of it are seen.
 LIMB_SEEN = 0.5
 #: Grid step (pixels) of the silhouette refinement's overlap score.
@@ -369,6 +372,8 @@ class Tracker:
         self._low_support = 0  # frames in a row with too little support
         self._floor_z = None
         self._legs_off = 0  # legs off the person in the last frame (see _find_limbs)
+        self._leg_wait = np.zeros(len(self._limb_pairs), int)  # frames to a leg's next search
+        self._leg_off = np.zeros(len(self._limb_pairs), bool)  # at its last search
         if image is not None:
             self._history.append(q.copy())
             self.set_reference(image, q, camera)
@@ -382,6 +387,8 @@ class Tracker:
             "low_support": np.int64(self._low_support),
             "warned_cond": np.bool_(self._warned_cond),
             "was_hidden": self._was_hidden.copy(),
+            "leg_wait": self._leg_wait.copy(),
+            "leg_off": self._leg_off.copy(),
             "ref_frame": np.int64(-1 if self.ref_frame[0] is None else self.ref_frame[0]),
             "ref_pose": self.ref_frame[1],
             "gait_period": np.float64(0.0 if self.gait is None else self.gait[0]),
@@ -396,6 +403,8 @@ class Tracker:
         self._low_support = int(state["low_support"])
         self._warned_cond = bool(state["warned_cond"])
         self._was_hidden = np.array(state.get("was_hidden", self._was_hidden), bool)
+        self._leg_wait = np.array(state.get("leg_wait", self._leg_wait), int)
+        self._leg_off = np.array(state.get("leg_off", self._leg_off), bool)
         period = float(state.get("gait_period", 0.0))  # (0: none)
         self.gait = (period, np.array(state["gait_poses"])) if period > 0 else None
         self._floor_z = None
@@ -1122,6 +1131,8 @@ class Tracker:
 
         A leg whose print shows neither where the model has it (at the finest scale either)
         nor anywhere the search looked is counted in ``_legs_off``: the frame is degraded.
+        A leg searched for in vain is not searched for again for LIMB_WAIT (it keeps its
+        last search's verdict meanwhile).
 
         Not once the body has turned by ANCHOR_TURN since the anchor's reference frame: the
         camera then sees the print from another side. (Arms were tried too: a far arm beside
@@ -1136,15 +1147,21 @@ class Tracker:
                   for lv in (coarse, fine)}  # fmt: skip
         vel = cur.vel.copy()
         moved = []
-        for upper, middle in self._limb_pairs:
+        for k, (upper, middle) in enumerate(self._limb_pairs):
             bodies = self._subtree[self._param_body[upper]]
             rows = np.flatnonzero(np.isin(self._ref.bodies, bodies))
             if len(rows) < REACQUIRE_POINTS:
                 continue
-            found = self._search_leg(p, vel, (upper, middle), rows, values)
-            if found is False:  # off the person, and nowhere better
-                self._legs_off += 1
-            elif found is not None:
+            if self._leg_wait[k] > 0:  # searched in vain lately
+                self._leg_wait[k] -= 1
+                self._legs_off += int(self._leg_off[k])
+                continue
+            found, how = self._search_leg(p, vel, (upper, middle), rows, values)
+            self._leg_off[k] = how == "off"  # off the person, and nowhere better
+            self._legs_off += int(self._leg_off[k])
+            if how in ("off", "kept"):  # searched in vain: not again for LIMB_WAIT
+                self._leg_wait[k] = round(LIMB_WAIT * self.fps)
+            if found is not None:
                 vel[[upper, middle]] = found
                 moved.extend(bodies)
         if not moved:
@@ -1153,10 +1170,11 @@ class Tracker:
 
     def _search_leg(self, p: _Problem, vel: np.ndarray, pair: tuple[int, int], rows, values):
         """The velocities (2,) of parameters ``pair`` (hip flexion, knee) that put the leg
-        where its print (anchor ``rows``) shows (see :meth:`_find_limbs`); None where it
-        shows where the leg is (also at the finest scale, near the current pose), or nowhere
-        much better; False where it shows neither there nor anywhere: the leg is off the
-        person. ``values``: the print at each level's smoothing, by sigma."""
+        where its print (anchor ``rows``) shows (see :meth:`_find_limbs`), or None; and how:
+        "on" (it shows where the model has the leg: no search), "found", "kept" (searched;
+        it shows best near the current pose, at the finest scale) or "off" (searched; it
+        shows neither there nor anywhere: the leg is off the person). ``values``: the print at
+        each level's smoothing, by sigma."""
         m = self.model.model
         coarse, fine = p.levels[0], p.levels[-1]
         need = max(REACQUIRE_POINTS, LIMB_SEEN * len(rows))
@@ -1183,7 +1201,7 @@ class Tracker:
 
         now, n = match(None, coarse)
         if n < need or now >= LIMB_LOST:
-            return None
+            return None, "on"
         grid = [np.arange(lo[k], hi[k] + 1e-9, LIMB_STEP) for k in range(2)]
         ranked = sorted((score(a, b) for a in grid[0] for b in grid[1]), reverse=True)
         # The few best at the coarsest scale, each refined there and then at the finest,
@@ -1194,8 +1212,8 @@ class Tracker:
                    for c in ranked[:LIMB_CANDIDATES])  # fmt: skip
         fine_now = around(score(*(base + vel[list(pair)]), fine), step, fine)[0]
         if best[0] >= max(LIMB_FOUND, fine_now + LIMB_GAIN):
-            return np.array(best[1:]) - base
-        return False if fine_now < LIMB_LOST else None
+            return np.array(best[1:]) - base, "found"
+        return None, ("off" if fine_now < LIMB_LOST else "kept")
 
     # ------------------------------------------------------------------ one frame
     def step(
