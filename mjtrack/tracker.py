@@ -79,11 +79,11 @@ LIMB_FOUND = 0.8
 LIMB_GAIN = 0.3
 LIMB_STEP = math.radians(10.0)
 LIMB_CANDIDATES = 4
+#: ... where at least this share of the points the start frame saw of it are seen.
+LIMB_SEEN = 0.5
 #: A leg searched for in vain is not searched for again for this long, s (it is still
 #: where the print does not show, and a search costs 0.1-0.5 s).
 LIMB_WAIT = 0.1
-#: ... where at least this share of the points the start frame saw of it are seen.
-LIMB_SEEN = 0.5
 #: Grid step (pixels) of the silhouette refinement's overlap score.
 REFINE_STRIDE = 3
 #: Distances from the person's pixels count up to this, pixels.
@@ -1050,6 +1050,11 @@ class Tracker:
         a, b = a - a.mean(), b - b.mean()
         return float(np.sum(a * b) / (np.sqrt(np.sum(a * a) * np.sum(b * b)) + 1e-9)), n
 
+    def _print_values(self, sigma: float) -> np.ndarray:
+        """The start frame's print (N,) at the anchor points, smoothed by ``sigma``."""
+        uv = self._ref.uv.astype(int)
+        return self._stack("ref", self._ref_image, sigma)[uv[:, 1], uv[:, 0], 0]
+
     def _back_in_view(self, hidden: np.ndarray) -> np.ndarray:
         """(nbody,) bool: the bodies that come back into view in this frame (see REAPPEAR),
         given how hidden each is, (nbody,); called once a frame."""
@@ -1072,10 +1077,7 @@ class Tracker:
         Returns ``cur`` itself (and 0 iterations) when no link moved.
         """
         lvr = p.levels[REACQUIRE_LEVEL]
-        ref_uv = self._ref.uv
-        ref_values = self._stack("ref", self._ref_image, lvr.sigma)[
-            ref_uv[:, 1].astype(int), ref_uv[:, 0].astype(int), 0
-        ]
+        ref_values = self._print_values(lvr.sigma)
         vel = cur.vel.copy()
         moved = []
         grid = np.arange(-REACQUIRE_RANGE, REACQUIRE_RANGE + 1e-9, REACQUIRE_STEP)
@@ -1141,10 +1143,7 @@ class Tracker:
         """
         if self._turn_since_reference(p.q_t) > ANCHOR_TURN:
             return cur, 0
-        coarse, fine = p.levels[0], p.levels[-1]
-        iu, iv = self._ref.uv[:, 0].astype(int), self._ref.uv[:, 1].astype(int)
-        values = {lv.sigma: self._stack("ref", self._ref_image, lv.sigma)[iv, iu, 0]
-                  for lv in (coarse, fine)}  # fmt: skip
+        values = {lv.sigma: self._print_values(lv.sigma) for lv in (p.levels[0], p.levels[-1])}
         vel = cur.vel.copy()
         moved = []
         for k, (upper, middle) in enumerate(self._limb_pairs):
