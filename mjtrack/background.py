@@ -186,16 +186,17 @@ class SilhouetteScores:
 def silhouette_iou(seq, result: dict, *, progress=None) -> SilhouetteScores:
     """Per-frame IoU of the result's projected model with the sequence's foreground.
 
-    For a fixed camera (no camera track, or a still one): the foreground comes from the
-    median background.
+    The foreground is the sequence's (:meth:`Sequence.masks`): the median background, for a
+    fixed camera, or the learned person segmentation.
     """
     from .camera import Camera
     from .maps import RaycastMaps
     from .result import model_of
 
-    if not seq.fixed_camera:
+    if not seq.has_masks:
         raise MjtrackError(
-            f"{seq.settings_path}: the camera moves; silhouette IoU needs a fixed one"
+            f"{seq.settings_path}: the camera moves; silhouette IoU needs a fixed one "
+            '(or [sequence] foreground = "person")'
         )
     masks = seq.masks()
     model = model_of(result)

@@ -167,11 +167,21 @@ def _parser() -> argparse.ArgumentParser:
                     "the person shows tallest)")  # fmt: skip
     it.add_argument("--fovy", type=float, default=50.0, help="vertical field of view, degrees")
     it.add_argument("--height", type=float, default=1.70, help="the person's height, m")
+    it.add_argument("--foreground", choices=("auto", "person", "background"), default="auto",
+                    help="how the person's pixels are told: MediaPipe's person segmentation, "
+                    "a median background, or auto (the segmentation where MediaPipe is "
+                    "installed)")  # fmt: skip
+    it.add_argument("--keypoints", choices=("auto", "mediapipe", "none"), default="auto",
+                    help="whether MediaPipe's 2-D keypoints tie the model's joints to the "
+                    "person (auto: where MediaPipe is installed)")  # fmt: skip
 
     io_ = sub.add_parser("iou", help="silhouette IoU of a result with the person's pixels "
-                         "(fixed camera: a background model finds them)")  # fmt: skip
+                         "(as [sequence] foreground tells them)")  # fmt: skip
     io_.add_argument("seq", type=Path)
     io_.add_argument("result", type=Path)
+    io_.add_argument("--foreground", choices=("background", "person"), default=None,
+                     help="the person's pixels to compare with (default: the settings' "
+                     "[sequence] foreground)")  # fmt: skip
     quiet(io_)
 
     x = sub.add_parser("export", help="write a result as BVH or CSV")
@@ -442,12 +452,21 @@ def _bench(args) -> int:
 
 
 def _init(args) -> int:
+    from . import person
     from .init import initialise
     from .settings import SETTINGS_FILE
 
     if (args.seq / SETTINGS_FILE).exists():
         raise MjtrackError(f"{args.seq / SETTINGS_FILE}: already there; remove it to set up again")
-    out = initialise(args.seq, frame=args.frame, fovy=args.fovy, height=args.height)
+    out = initialise(args.seq, frame=args.frame, fovy=args.fovy, height=args.height,
+                     foreground=args.foreground, keypoints=args.keypoints)  # fmt: skip
+    s = out["settings"]["sequence"]
+    print(f"foreground           {s['foreground']}" + (
+        " (MediaPipe's person segmentation)" if s["foreground"] == "person"
+        else " (a median background)"))  # fmt: skip
+    print(f"keypoints            {s['keypoints']}" + (
+        " (MediaPipe's 2-D keypoints)" if s["keypoints"] == "mediapipe"
+        else "" if person.available() else f" (for MediaPipe's: {person.INSTALL_HINT})"))  # fmt: skip
     print(f"start frame {out['frame']}: silhouette fit IoU {out['iou']:.3f}")
     overlay = args.seq / f"init_{out['frame']:06d}.png"
     print(f"wrote {args.seq / SETTINGS_FILE} and {overlay}")
@@ -462,7 +481,8 @@ def _iou(args) -> int:
 
     res = load_npz(args.result, "result")
     bar = Progress("iou", len(res["frames"]), _stream(args))
-    scores = silhouette_iou(Sequence(args.seq), res, progress=bar.update)
+    seq = Sequence(args.seq, foreground=args.foreground)
+    scores = silhouette_iou(seq, res, progress=bar.update)
     bar.close()
     print(scores.summary())
     return 0

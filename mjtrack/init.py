@@ -1,6 +1,7 @@
 """``mjtrack init``: write a sequence's settings from its frames alone (fixed camera).
 
-The person's pixels come from a median background model. A level camera is assumed, with the
+The person's pixels come from MediaPipe's person segmentation where it is installed
+(:mod:`mjtrack.person`), else from a median background model. A level camera is assumed, with the
 field of view given (50 degrees by default): it is not estimated, because for a level camera
 and one person it cancels against the unknown distance in every cue (height in pixels, row of
 the feet, speed in the image); the fit's IoU over 35 to 65 degrees is flat within its own
@@ -17,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import person
 from .background import Background, iou
 from .body import BodySize
 from .camera import Camera
@@ -84,8 +86,16 @@ def find_frames(folder: Path) -> str:
 
 
 def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50.0,
-               height: float = 1.70, fps: float | None = None) -> dict:  # fmt: skip
+               height: float = 1.70, fps: float | None = None,
+               foreground: str = "auto", keypoints: str = "auto") -> dict:  # fmt: skip
     """Fit the model to ``frame`` (the frame where the person shows most, by default).
+
+    ``foreground`` is how the person's pixels are told (``[sequence] foreground``):
+    ``"person"`` (MediaPipe's segmentation), ``"background"`` (a median background), or
+    ``"auto"``: the person segmentation where MediaPipe is installed. ``keypoints`` is
+    whether MediaPipe's 2-D keypoints are used (``[sequence] keypoints``: ``"mediapipe"`` or
+    ``"none"``; ``"auto"``: where it is installed); they also tell which way the person
+    faces in the start frame.
 
     Returns a dict with the settings written, the fit's IoU, and the overlay image.
     """
@@ -98,11 +108,29 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
     source = FrameSource(folder / frames_entry)
     first = source.read(source.indices[0])
     H, W = first.shape[:2]
-    bg = Background.from_frames(source.read, source.indices)
+    if foreground not in ("auto", "person", "background"):
+        raise MjtrackError(f"--foreground {foreground}: expected one of auto, person, background")
+    if keypoints not in ("auto", "mediapipe", "none"):
+        raise MjtrackError(f"--keypoints {keypoints}: expected one of auto, mediapipe, none")
+    if foreground == "auto":
+        foreground = "person" if person.available() else "background"
+    if keypoints == "auto":
+        keypoints = "mediapipe" if person.available() else "none"
+    detector = None
+    if foreground == "person" or keypoints == "mediapipe":
+        detector = person.PersonMasks(source.read, source.indices)
+    if foreground == "person":
+        segmenter = detector
+    else:
+        bg = Background.from_frames(source.read, source.indices)
+
+        def segmenter(i):
+            return bg.mask(source.read(i))
+
     masks = {}
     step = max(1, len(source.indices) // 40)
     for i in source.indices[::step]:
-        masks[i] = bg.mask(source.read(i))
+        masks[i] = segmenter(i)
     if frame is None:  # the tallest view of the person that the image holds whole
         whole = {i: m for i, m in masks.items() if not (m[:, :3].any() or m[:, -3:].any())}
         frame = max(whole or masks, key=lambda i: _height_px(masks[i]))
@@ -110,10 +138,12 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
         raise MjtrackError(f"--frame {frame}: not a frame of {folder / frames_entry}")
     mask = masks.get(frame)
     if mask is None:
-        mask = bg.mask(source.read(frame))
+        mask = segmenter(frame)
     if mask.sum() < 100:
-        raise MjtrackError(f"{folder}: no person found in frame {frame} (the background model "
-                           "shows nothing moving there)")  # fmt: skip
+        why = ("the person segmenter finds nobody there; --foreground background tries a "
+               "median background" if foreground == "person"
+               else "the background model shows nothing moving there")  # fmt: skip
+        raise MjtrackError(f"{folder}: no person found in frame {frame} ({why})")
     rows, cols = np.nonzero(mask)
     top, bottom = rows.min(), rows.max()
     cx, cy = (W - 1) / 2, (H - 1) / 2
@@ -127,7 +157,11 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
     # Where the person stands: the centre column of the mask, on the floor.
     u = float(np.median(cols))
     x = (u - cx) * distance / focal
-    yaw = _walking_direction(masks)
+    yaw = None
+    if detector is not None:
+        yaw = _facing(detector, source.indices, frame)
+    if yaw is None:
+        yaw = _walking_direction(masks)
     model = BodyModel.from_size(size)
     names = {"root_x": x, "root_y": 0.0, "root_z": size.hip_height, "root_yaw": math.degrees(yaw)}
     q = model.qpos_from_named(names, degrees=True)
@@ -135,7 +169,8 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
     dims, model, q = _fit_size(height, q, camera, mask)
     q, score = _fit(model, q, camera, mask)
     settings = {
-        "sequence": {"frames": frames_entry, "fps": float(fps or getattr(source, "fps", None) or 30.0)},
+        "sequence": {"frames": frames_entry, "fps": float(fps or getattr(source, "fps", None) or 30.0),
+                     "foreground": foreground, "keypoints": keypoints},
         "camera": {"width": W, "height": H, "fovy": float(fovy),
                    "position": [0.0, round(-distance, 4), round(cam_height, 4)],
                    "look_at": [0.0, 0.0, round(cam_height, 4)], "up": [0.0, 0.0, 1.0]},
@@ -161,6 +196,26 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
 def _height_px(mask: np.ndarray) -> int:
     rows = np.flatnonzero(mask.any(axis=1))
     return int(rows.max() - rows.min()) if len(rows) else 0
+
+
+def _facing(segmenter, indices, frame: int) -> float | None:
+    """Yaw (rad) from the detector's feet around ``frame`` (0 where the toes point to the
+    right of the image, pi to the left); None where it sees no foot well.
+
+    The way a person faces, not the way they move: the shared walk's person walks back
+    to the right, backwards, still facing left.
+    """
+    feet = ("left_heel", "left_toe", "right_heel", "right_toe")
+    i = list(indices).index(frame)
+    votes = []
+    for f in list(indices)[max(0, i - 5) : i + 6]:
+        p = segmenter.keypoints(f, feet)
+        for heel, toe in ((p[0], p[1]), (p[2], p[3])):
+            if np.isfinite([heel, toe]).all() and min(heel[2], toe[2]) >= 0.5:
+                votes.append(toe[0] - heel[0])
+    if not votes:
+        return None
+    return 0.0 if np.median(votes) >= 0 else math.pi
 
 
 def _walking_direction(masks: dict) -> float:

@@ -135,6 +135,14 @@ class TrackOptions:
         Weight of the contour rows (the person's outline drawn to the model's nearest outline
         point, see :meth:`Tracker._contour`) relative to the silhouette rows: they pull a limb
         over to where the person's is, but tie ambiguously where limbs cross.
+    keypoints : float
+        With a keypoint detector (``[sequence] keypoints = "mediapipe"``): the weight of the
+        rows that draw the model's sites (shoulders, elbows, wrists, hips, knees, ankles,
+        heels, toes) to the detector's 2-D keypoints, as the contour rows are weighted (the
+        misfit in pixels times ``silhouette_gain``); 0 for none. The detector's keypoints
+        miss by 2-7 pixels, so a high weight costs where the brightness says more: on a
+        synthetic walk (MediaPipe on the rendered body, 320x240) 0, 0.3 and 1 give 11.3, 13.7
+        and 23.6 mm; on the shared run clip the silhouette IoU is 0.734, 0.756 and 0.757.
     refine : int
         With silhouette rows on: passes (0 to 2, at steps of 3 degrees and 1 cm, then half
         that) of the silhouette refinement after each frame's solve (see
@@ -215,6 +223,7 @@ class TrackOptions:
     silhouette_samples: int = 600
     off_person: float = 0.1
     contour: float = 0.3
+    keypoints: float = 0.3
     occlusion_margin: int = 2
     refine: int = 0
     anchor_samples: int = 1000

@@ -108,10 +108,12 @@ def run_sequence(
     size = seq.work_size(int(ts.get("work_size", WORK_SIZE)))
     load, camera_at, _ = seq.resized(size)
     # A fixed camera gives the person's pixels (a median background): the silhouette rows.
-    masks = seq.masks(size) if seq.fixed_camera and opts.silhouette > 0 else None
+    masks = seq.masks(size) if seq.has_masks and opts.silhouette > 0 else None
     if masks is not None:
         masks = _checked_masks(seq, masks, q0, camera_at(start), start, warn)
-    tracker = Tracker(seq.model, pset, options=opts, warn=warn, fps=seq.fps, masks=masks)
+    keypoints = seq.keypoints(size) if opts.keypoints > 0 else None
+    tracker = Tracker(seq.model, pset, options=opts, warn=warn, fps=seq.fps, masks=masks,
+                      keypoints=keypoints)  # fmt: skip
     frames = seq.frames if frames is None else frames
     series = Series(tracker, frames, load, camera_at, q0, start=start,
                     direction=direction, on_lost=on_lost)  # fmt: skip

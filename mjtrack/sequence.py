@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import importlib.util
 import math
 from pathlib import Path
 
@@ -25,6 +26,7 @@ from .errors import MjtrackError
 from .frames import FrameSource
 from .model import BodyModel
 from .options import TrackOptions
+from .person import INSTALL_HINT
 from .settings import SCHEMA, SETTINGS_FILE, check_value, read_settings
 
 TRACK_OPTION_KEYS = tuple(f.name for f in dataclasses.fields(TrackOptions))
@@ -40,9 +42,12 @@ class Sequence:
         The sequence folder, holding ``sequence.toml``.
     track : dict, optional
         ``[track]`` values that override the file's (checked as the file's are).
+    foreground : {"background", "person"}, optional
+        Overrides ``[sequence] foreground`` (how :meth:`masks` tells the person's pixels).
     """
 
-    def __init__(self, folder: str | Path, *, track: dict | None = None):
+    def __init__(self, folder: str | Path, *, track: dict | None = None,
+                 foreground: str | None = None):  # fmt: skip
         self.folder = Path(folder)
         if not self.folder.exists():
             raise MjtrackError(f"{self.folder}: no such sequence folder")
@@ -60,6 +65,17 @@ class Sequence:
         where = str(self.settings_path)
         self.fps = float(s["sequence"]["fps"])
         self.source = FrameSource(self.folder / s["sequence"]["frames"])
+        if foreground is not None:
+            check_value("sequence", "foreground", foreground, where="--foreground")
+            s = {**s, "sequence": {**s["sequence"], "foreground": foreground}}
+        self.foreground = s["sequence"].get("foreground", "background")
+        self.detector = s["sequence"].get("keypoints", "none")
+        for key, value in (("foreground", "person"), ("keypoints", "mediapipe")):
+            if s["sequence"].get(key) == value and importlib.util.find_spec("mediapipe") is None:
+                raise MjtrackError(
+                    f'{where}: [sequence] {key} = "{value}" needs MediaPipe: {INSTALL_HINT}'
+                )
+        self._person = None  # PersonMasks, made on the first call of masks()
         self.frames = list(self.source.indices)
         cam = s["camera"]
         self.width, self.height = int(cam["width"]), int(cam["height"])
@@ -189,22 +205,32 @@ class Sequence:
 
         return load, camera_at, read
 
-    def masks(self, size: tuple[int, int] | None = None):
-        """Frame index to the person's pixels (H, W) bool, from a median background.
+    @property
+    def has_masks(self) -> bool:
+        """Whether :meth:`masks` can tell the person's pixels: a learned segmenter works with
+        any camera, a median background with a fixed one only."""
+        return self.foreground == "person" or self.fixed_camera
 
-        For a fixed camera only; the background is built on the first call (it reads frames
-        spread over the whole sequence), and the last few masks are kept.
+    def masks(self, size: tuple[int, int] | None = None):
+        """Frame index to the person's pixels (H, W) bool.
+
+        From the ``[sequence] foreground`` setting: ``"background"`` (the default) is a median
+        background, for a fixed camera only, built on the first call (it reads frames spread
+        over the whole sequence), with the last few masks kept; ``"person"`` is MediaPipe's
+        person segmentation (:mod:`mjtrack.person`), made for every frame on the first call.
 
         Parameters
         ----------
         size : (width, height), optional
             Masks of the frames resized to this size (default: the frames' own).
         """
+        size = size or (self.width, self.height)
+        if self.foreground == "person":
+            return self._person_masks(size)
         if not self.fixed_camera:
             raise MjtrackError(f"{self.settings_path}: the camera moves; no background model")
         from .background import Background
 
-        size = size or (self.width, self.height)
         read = self.resized(size)[2]
         if self._background.get(size) is None:
             self._background[size] = Background.from_frames(read, self.frames)
@@ -218,6 +244,42 @@ class Sequence:
             return recent[frame]
 
         return mask
+
+    def _person_masks(self, size: tuple[int, int]):
+        from .person import PersonMasks
+
+        if self._person is None:
+            self._person = PersonMasks(self.source.read, self.frames)
+        if size == (self.width, self.height):
+            return self._person
+
+        def mask(frame: int) -> np.ndarray:
+            full = self._person(frame).astype(np.uint8)
+            return cv2.resize(full, size, interpolation=cv2.INTER_NEAREST).astype(bool)
+
+        return mask
+
+    def keypoints(self, size: tuple[int, int] | None = None):
+        """Frame index to 2-D keypoints at the model's sites (S, 3): u, v in pixels of frames
+        resized to ``size``, and a confidence 0 to 1 (NaN rows where there is none); None
+        where the sequence has no keypoint detector (``[sequence] keypoints``).
+
+        MediaPipe's keypoints come from the same pass as its person masks."""
+        if self.detector == "none":
+            return None
+        size = size or (self.width, self.height)
+        self._person_masks(size)  # (makes the segmenter)
+        sites = self.model.site_names
+        sx, sy = size[0] / self.width, size[1] / self.height
+
+        def points(frame: int) -> np.ndarray:
+            out = self._person.keypoints(frame, sites)
+            # Pixel centres at whole numbers in both sizes.
+            out[:, 0] = (out[:, 0] + 0.5) * sx - 0.5
+            out[:, 1] = (out[:, 1] + 0.5) * sy - 0.5
+            return out
+
+        return points
 
     def track_options(self, **overrides) -> TrackOptions:
         kw = {k: v for k, v in self.track_settings.items() if k in TRACK_OPTION_KEYS}

@@ -82,7 +82,12 @@ def _string_or_list(v):
 
 #: table -> key -> check (returns None when the value is right, else what was expected).
 SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
-    "sequence": {"frames": _string, "fps": _number(0, 1000, lo_open=True)},
+    "sequence": {
+        "frames": _string,
+        "fps": _number(0, 1000, lo_open=True),
+        "foreground": _choice("background", "person"),
+        "keypoints": _choice("none", "mediapipe"),
+    },
     "camera": {
         "width": _integer(8, 16384),
         "height": _integer(8, 16384),
@@ -146,6 +151,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "silhouette_samples": _integer(0, 100_000),
         "off_person": _number(0, 1),
         "contour": _number(0, 1e3),
+        "keypoints": _number(0, 1e3),
         "occlusion_margin": _integer(0, 32),
         "refine": _integer(0, 2),
         "anchor_samples": _integer(0, 1_000_000),

@@ -84,6 +84,13 @@ LIMB_SEEN = 0.5
 #: A leg searched for in vain is not searched for again for this long, s (it is still
 #: where the print does not show, and a search costs 0.1-0.5 s).
 LIMB_WAIT = 0.1
+#: Keypoints a detector is less sure of than this (its confidence, 0 to 1) are not used.
+KEYPOINT_SEEN = 0.5
+#: The keypoint rows' robust scale is at least this, pixels. Most keypoints of a frame land
+#: within a pixel or two of their sites, so their median misfit says little of how far a
+#: detector may be off: without the floor, a limb 20-40 pixels from its keypoints (a
+#: runner's forearm on the trunk) had its rows weighed down to a fifth.
+KEYPOINT_SCALE = 20.0
 #: Grid step (pixels) of the silhouette refinement's overlap score.
 REFINE_STRIDE = 3
 #: Distances from the person's pixels count up to this, pixels.
@@ -106,8 +113,8 @@ class _Samples:
     depth: np.ndarray  # (N,) camera depth in frame t, m
     kind: np.ndarray  # (N,) 0: frame t's brightness, 1: the start frame's (anchor), 2: outline,
     # 3: contour (a point of the person's outline that the model's nearest outline point must
-    # reach)
-    target: np.ndarray  # (N, 4) kind 3: the person's outline pixel (u, v) in frame t+1 and
+    # reach), 4: keypoint (a site that must reach a detector's 2-D keypoint)
+    target: np.ndarray  # (N, 4) kinds 3 and 4: the pixel (u, v) in frame t+1 to reach and
     # the unit direction (nu, nv) the misfit is measured along; zeros for the others
 
     @staticmethod
@@ -171,20 +178,22 @@ class _Level:
     groups: tuple  # jacobian.group_rows of the bodies
     anchor_parts: np.ndarray  # part index of each anchor row, for their gain and offset
     outline: np.ndarray  # (N,) bool: outline rows, which sample the silhouette's distance field
-    contour: np.ndarray  # (N,) bool: contour rows (see Tracker._contour)
+    contour: np.ndarray  # (N,) bool: rows with a target, contour and keypoint rows
     stack_sil: np.ndarray | None  # frame t+1's signed distance to the person, smoothed
     sigma: float  # the smoothing of stack1 (and of the templates), pixels
 
     @classmethod
     def make(cls, samples, template, stack1, eq_w, stride, sigma, stack_sil=None):
         idx = np.arange(0, len(samples), stride)
+        # The keypoint rows are few and each says something of its own: all at every scale.
+        idx = np.union1d(idx, np.flatnonzero(samples.kind == 4))
         idx = idx[np.argsort(samples.bodies[idx], kind="stable")]  # a body's rows together
         sub = samples.subset(idx)
-        kinds = tuple((k, sub.kind == k) for k in (0, 1, 2, 3) if np.any(sub.kind == k))
+        kinds = tuple((k, sub.kind == k) for k in (0, 1, 2, 3, 4) if np.any(sub.kind == k))
         anchor = sub.kind == 1
         parts = np.unique(sub.groups[anchor], return_inverse=True)[1]
         return cls(sub, template[idx], stack1, eq_w[idx], anchor, kinds, group_rows(sub.bodies),
-                   parts, sub.kind == 2, sub.kind == 3, stack_sil, sigma)  # fmt: skip
+                   parts, sub.kind == 2, sub.kind >= 3, stack_sil, sigma)  # fmt: skip
 
 
 @dataclasses.dataclass
@@ -270,6 +279,11 @@ class Tracker:
         Frame index to the person's pixels (H, W) bool (a fixed camera's foreground): then the
         model's outline is drawn to the person's (the silhouette rows) and brightness rows off
         the person count less.
+    keypoints : callable, optional
+        Frame index to 2-D keypoints at the model's sites (S, 3): u, v in pixels and a
+        confidence 0 to 1, NaN rows where there is none (a detector's, see
+        :meth:`Sequence.keypoints`): then each site is drawn to its keypoint (the keypoint
+        rows, weight ``options.keypoints``).
     """
 
     def __init__(
@@ -281,10 +295,12 @@ class Tracker:
         warn: Callable[[str], None] | None = None,
         fps: float = 30.0,
         masks: Callable[[int], np.ndarray] | None = None,
+        keypoints: Callable[[int], np.ndarray] | None = None,
     ):
         self.model = model
         self.fps = fps
         self.masks = masks
+        self.keypoints = keypoints
         self.params = params
         self.options = options or TrackOptions()
         self.warn = warn or (lambda msg: None)
@@ -324,6 +340,20 @@ class Tracker:
         ]
         self._stack_cache: dict = {}
         self._feet = [i for i, n in enumerate(model.site_names) if n.endswith(("_heel", "_toe"))]
+        # The sites as samples (kind 4: keypoint rows), and the sites of each limb on the left
+        # and the right, paired (the keypoint rows' left-right test).
+        nsite = m.nsite
+        self._site_samples = _Samples(np.zeros((nsite, 2)), m.site_bodyid.astype(int).copy(),
+                                      m.site_pos.copy(), 4_000_000 + m.site_bodyid.astype(int),
+                                      np.zeros(nsite), np.full(nsite, 4, np.int8),
+                                      np.zeros((nsite, 4)))  # fmt: skip
+        sites = list(model.site_names)
+        self._limb_sites = []
+        for parts in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle", "heel", "toe")):
+            pair = [[sites.index(f"{side}_{p}") for p in parts if f"{side}_{p}" in sites]
+                    for side in ("left", "right")]  # fmt: skip
+            if pair[0] and len(pair[0]) == len(pair[1]):
+                self._limb_sites.append((np.array(pair[0]), np.array(pair[1])))
         self._floor_z: float | None = None
         # (qpos address, step) of the silhouette refinement's coordinates: the tracked hinges
         # and the root's position.
@@ -699,6 +729,51 @@ class Tracker:
         extra = _Samples.join(outline.subset(mine), contour)
         return extra, stacks, np.concatenate([on_person, np.ones(len(extra))])
 
+    def _keypoint_targets(self, uv: np.ndarray, frame: int) -> tuple[np.ndarray, np.ndarray]:
+        """The sites with a keypoint in ``frame`` (indices, on the tracked bodies) and their
+        keypoints (S', 3: u, v, confidence), for the model's sites projected at ``uv``
+        (S, 2).
+
+        A detector that sees a person in profile often swaps their left and right limbs: a
+        limb's keypoints (an arm's, a leg's) are taken either way round, whichever lies
+        nearer the model's two limbs at ``uv``.
+        """
+        points = np.array(self.keypoints(frame), dtype=float)
+        m = self.model.model
+        ok = np.isfinite(points).all(axis=1) & (points[:, 2] >= KEYPOINT_SEEN)
+        for left, right in self._limb_sites:
+            both = ok[left] & ok[right]
+            if not both.any():
+                continue
+            a, b = left[both], right[both]
+            kept = np.nansum(np.linalg.norm(uv[a] - points[a, :2], axis=1)
+                             + np.linalg.norm(uv[b] - points[b, :2], axis=1))  # fmt: skip
+            swapped = np.nansum(np.linalg.norm(uv[a] - points[b, :2], axis=1)
+                                + np.linalg.norm(uv[b] - points[a, :2], axis=1))  # fmt: skip
+            if swapped < kept:
+                points[a], points[b] = points[b].copy(), points[a].copy()
+        tracked = np.isin(m.site_bodyid, self.params.bodies)
+        use = np.flatnonzero(ok & tracked & np.isfinite(uv).all(axis=1))
+        return use, points[use]
+
+    def _keypoint_rows(self, d: mujoco.MjData, q_t, r, cameras: tuple, frame: int):
+        """Kind-4 rows: each site with a keypoint in ``frame`` (t+1) drawn to it, a row across
+        and a row down, weighted by the keypoint's confidence; and those weights. The
+        left-right test (:meth:`_keypoint_targets`) is made at the predicted pose (``q_t``
+        moved by ``r``)."""
+        camera0, camera = cameras
+        _, moved = self._warp(q_t, r, self._site_samples)
+        use, points = self._keypoint_targets(camera.project(moved), frame)
+        if not len(use):
+            return _Samples.empty(), np.zeros(0)
+        sub = self._site_samples.subset(np.repeat(use, 2))
+        direction = np.tile(np.eye(2), (len(use), 1))
+        target = np.concatenate([np.repeat(points[:, :2], 2, axis=0), direction], axis=1)
+        pc = sub.posed(d)[0]  # the sites in frame t
+        sub = dataclasses.replace(sub, uv=camera0.project(pc), depth=camera0.to_camera(pc)[:, 2],
+                                  target=target)  # fmt: skip
+        return sub, np.repeat(points[:, 2], 2)
+
     def _distance_field(self, key, frame: int) -> np.ndarray:
         """Signed distance (grey-level units) to the person's outline in ``frame``:
         positive outside the person, negative inside, clipped; cached under ``key``."""
@@ -925,8 +1000,12 @@ class Tracker:
             rho[a] = _photometric_residual(val[a, 0], lv.template[a], lv.anchor_parts, valid[a])
         if scale is None:  # a robust scale for each kind of row (frame t, anchor)
             scale = np.empty(len(rho))
-            for _, rows in lv.kinds:
+            for kind, rows in lv.kinds:
                 scale[rows] = robust_scale(rho[rows & valid])
+                if kind == 4:  # a detector's misses: a few pixels, so most rows fit "exactly"
+                    scale[rows] = np.maximum(
+                        scale[rows], KEYPOINT_SCALE * self.options.silhouette_gain
+                    )
         c = self.options.huber * scale
         a = np.abs(rho)
         loss = np.where(a <= c, rho**2, 2 * c * a - c * c) if self.options.huber > 0 else rho**2
@@ -1322,13 +1401,19 @@ class Tracker:
             templates = [np.concatenate([t, want]) for t in templates]
             samples = _Samples.join(samples, extra)
             n = len(samples)
+        if self.keypoints is not None and o.keypoints > 0:
+            kp, confidence = self._keypoint_rows(d, q_t, r, (cam0, cam1), f1)
+            templates = [np.concatenate([t, np.zeros(len(kp))]) for t in templates]
+            samples = _Samples.join(samples, kp)
+            on_person = np.concatenate([on_person, confidence])
+            n = len(samples)
         t2 = time.perf_counter()
         stages["image"] = t2 - t1
         # 4. solve
         eq_w = equalising_weights(samples.groups) if o.equalize else np.ones(n)
         eq_w = eq_w * np.select(
-            [samples.kind == 1, samples.kind == 2, samples.kind == 3],
-            [o.anchor, o.silhouette, o.silhouette * o.contour],
+            [samples.kind == 1, samples.kind == 2, samples.kind == 3, samples.kind == 4],
+            [o.anchor, o.silhouette, o.silhouette * o.contour, o.keypoints],
             1.0,
         )
         eq_w = eq_w * on_person

@@ -173,6 +173,47 @@ def test_a_leg_off_the_person_is_found_where_its_start_print_is(body_model, scen
         assert err > 15.0, err
 
 
+@pytest.mark.parametrize("given", ["keypoints", "swapped", "none"])
+def test_keypoints_draw_a_misplaced_arm_to_them(body_model, scene, given):
+    """The near arm's shoulder 35 degrees and elbow 30 degrees off, on a frame pair that does
+    not move: the brightness rows hold the arm where it is, and a detector's 2-D keypoints
+    at the true sites draw it back. A detector that swaps the person's left and right
+    limbs (as one often does in a side view) gives the same pull."""
+    pset = resolve(body_model, "side", side="right")
+    q0, _, _, img0, _, cam = two_frames(body_model, scene, pset, {})
+    names = ("right_shoulder_flex", "right_elbow")
+    adr = [body_model.model.joint(n).qposadr[0] for n in names]
+    wrong = q0.copy()
+    wrong[adr[0]] += math.radians(35)
+    wrong[adr[1]] += math.radians(30)
+    body_model.clip_to_range(wrong)
+    sites = list(body_model.site_names)
+    truth = np.column_stack([cam.project(body_model.kinematics(q0).site_xpos),
+                             np.ones(len(sites))])  # fmt: skip
+    truth[sites.index("head")] = np.nan  # (a site no detector gives)
+    if given == "swapped":
+        other = [s.replace("left_", "R_").replace("right_", "left_").replace("R_", "right_")
+                 for s in sites]  # fmt: skip
+        truth = truth[[sites.index(s) for s in other]]
+    keypoints = None if given == "none" else (lambda frame: truth)
+    options = TrackOptions(keypoints=1.0, reacquire=False, find_limbs=False)
+    tracker = Tracker(body_model, pset, options=options, keypoints=keypoints)
+    tracker.begin(img0, q0, cam)
+    q1 = wrong
+    for _ in range(3):
+        q1, _, _ = tracker.step(1, q1, (img0, img0), (cam, cam), np.zeros(len(pset)),
+                                keys=(0, 0))  # fmt: skip
+    err = max(abs(math.degrees(q1[a] - q0[a])) for a in adr)
+    print(
+        {k: round(v, 1) for k, v in body_model.named(q1 - q0, degrees=True).items() if abs(v) > 0.5}
+    )
+    if given == "none":
+        assert err > 25.0, err
+    else:  # (the rest is the waist's and the shoulder's other axes, which the 2-D sites
+        # leave free to trade against these)
+        assert err < 10.0, err
+
+
 @pytest.mark.parametrize("find_limbs", [True, False])
 def test_a_leg_whose_print_shows_nowhere_degrades_the_frame(body_model, scene, find_limbs):
     """The near leg's print wiped out of frame t+1 (noise where its shin and foot are): the

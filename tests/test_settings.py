@@ -51,6 +51,10 @@ def test_round_trip(tmp_path):
         (('frames = "frames"\n', ""), "[sequence] frames is missing"),
         (("fovy = 45.0", "focal = 300.0\nfovy = 45.0"), "give one of fovy"),
         (("right_knee = 10", "right_knee = true"), "[pose] right_knee: expected a number"),
+        (
+            ('frames = "frames"\n', 'frames = "frames"\nforeground = "median"\n'),
+            "[sequence] foreground: expected one of background, person",
+        ),
     ],
 )
 def test_mistakes_are_reported(tmp_path, edit, message):

@@ -22,7 +22,7 @@ def test_the_shared_walk_faces_the_way_the_person_does(tmp_path):
     if not WALK.exists():
         pytest.skip(f"{WALK} is absent (the shared data is beside the checkout on CI machines)")
     (tmp_path / WALK.name).symlink_to(WALK)
-    initialise(tmp_path)
+    initialise(tmp_path, foreground="background")
     settings = tmp_path / "sequence.toml"
     settings.write_text(re.sub(r"work_size = \d+", "work_size = 640", settings.read_text()))
     res = run_sequence(Sequence(tmp_path), frames=list(range(50, 171)), direction="forward",

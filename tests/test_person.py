@@ -1,0 +1,94 @@
+"""MediaPipe's person masks and keypoints (mjtrack.person), and the settings that ask for them.
+
+The tests that run MediaPipe skip where it is not installed (``pip install 'mjtrack[person]'``).
+"""
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from mjtrack.cli import main
+from mjtrack.errors import MjtrackError
+from mjtrack.sequence import Sequence
+
+HAVE_MEDIAPIPE = importlib.util.find_spec("mediapipe") is not None
+needs_mediapipe = pytest.mark.skipif(
+    not HAVE_MEDIAPIPE, reason="MediaPipe is not installed (pip install 'mjtrack[person]')"
+)
+
+
+def _with(seq, **sequence_keys):
+    """The sequence's settings file with keys added to its [sequence] table."""
+    path = seq / "sequence.toml"
+    text = path.read_text()
+    extra = "".join(f'{k} = "{v}"\n' for k, v in sequence_keys.items())
+    path.write_text(text.replace("[sequence]\n", "[sequence]\n" + extra, 1))
+    return seq
+
+
+@pytest.mark.skipif(HAVE_MEDIAPIPE, reason="MediaPipe is installed here")
+@pytest.mark.parametrize("key, value", [("foreground", "person"), ("keypoints", "mediapipe")])
+def test_asking_for_mediapipe_without_it_says_what_to_install(tmp_path, synth_seq, key, value,
+                                                              capsys):  # fmt: skip
+    import shutil
+
+    seq = _with(shutil.copytree(synth_seq(frames=4), tmp_path / "seq"), **{key: value})
+    with pytest.raises(MjtrackError, match=r"needs MediaPipe: pip install 'mjtrack\[person\]'"):
+        Sequence(seq)
+    assert main(["run", str(seq), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1 and "sequence.toml" in err
+
+
+@needs_mediapipe
+def test_person_masks_and_keypoints_match_the_rendered_truth(tmp_path, synth_seq):
+    """MediaPipe on the rendered body (a textured model, not a photograph): its mask
+    overlaps the true silhouette, and its keypoints lie near the true sites' projections."""
+    import shutil
+
+    from mjtrack.background import iou
+    from mjtrack.maps import RaycastMaps
+
+    folder = shutil.copytree(synth_seq(frames=12), tmp_path / "seq")
+    seq = Sequence(_with(folder, foreground="person", keypoints="mediapipe"))
+    masks, points = seq.masks(), seq.keypoints()
+    truth = np.load(seq.truth_path())
+    maps = RaycastMaps(seq.model)
+    overlaps, misses = [], []
+    for i, f in enumerate(truth["frames"]):
+        d = seq.model.kinematics(truth["qpos"][i])
+        cam = seq.camera_at(int(f))
+        overlaps.append(iou(maps(d, cam).body >= 0, masks(int(f))))
+        p = points(int(f))
+        seen = np.isfinite(p).all(axis=1) & (p[:, 2] > 0.5)
+        uv = cam.project(d.site_xpos)
+        misses.extend(np.linalg.norm(uv[seen] - p[seen, :2], axis=1))
+    assert np.mean(overlaps) > 0.6, overlaps
+    assert len(misses) > 8 * len(overlaps)  # most sites are seen
+    assert np.median(misses) < 8.0, np.median(misses)  # pixels, of a body 150 pixels tall
+
+
+@needs_mediapipe
+def test_init_and_run_with_mediapipe_end_to_end(tmp_path, synth_seq, capsys):
+    """``mjtrack init`` on frames alone writes the person segmentation and the keypoints into
+    the settings, faces the model the way the detector's feet point, and ``run`` and
+    ``iou`` use them."""
+    from mjtrack.settings import tomllib
+    from mjtrack.synth import synthesise
+
+    seq = synthesise(
+        tmp_path / "seq", frames=24, camera="fixed", azimuth=0, distance=5, elevation=0
+    )
+    for name in ("sequence.toml", "camera_track.csv", "truth.npz"):
+        (seq / name).unlink()
+    assert main(["init", str(seq), "--fovy", "45"]) == 0
+    out = capsys.readouterr().out
+    assert "foreground           person" in out and "keypoints            mediapipe" in out
+    s = tomllib.loads((seq / "sequence.toml").read_text())
+    assert s["sequence"]["foreground"] == "person" and s["sequence"]["keypoints"] == "mediapipe"
+    assert abs(s["pose"]["root_yaw"]) < 1.0  # the synthetic walker faces +x, to the right
+    assert main(["run", str(seq), "-q", "-o", str(tmp_path / "r.npz")]) == 0
+    assert main(["iou", str(seq), str(tmp_path / "r.npz"), "-q"]) == 0
+    mean = float(capsys.readouterr().out.split("mean ")[1].split(",")[0])
+    assert mean > 0.6
