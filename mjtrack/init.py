@@ -62,6 +62,13 @@ def work_size(width: int, height: int, person_px: float) -> int:
     return 0 if scale >= 0.9 else max(64, round(max(width, height) * scale))
 
 
+#: With a detector's keypoints, the fit's score loses this much per pixel of the sites' mean
+#: distance from them (weighted by confidence), beside 0.02 per pixel of the chamfer distance.
+#: The silhouette alone leaves an arm in front of the trunk where it starts (hanging): on the
+#: shared run, 0, 0.01 and 0.03 give a start fit of IoU 0.749, 0.761 and 0.794 and a tracked
+#: wrist 24, 26 and 7 pixels (median) from its keypoint, for a tracked IoU of 0.761, 0.753
+#: and 0.754 (the walk: 0.800 with 0, 0.814 with 0.03).
+FIT_KEYPOINTS = 0.03
 #: Joints searched in the fit, in order (the trunk and thighs first), with their steps (deg).
 FIT_JOINTS = (("root_pitch", 4.0), ("waist_flex", 4.0), ("left_hip_flex", 6.0),
               ("right_hip_flex", 6.0), ("left_knee", 8.0), ("right_knee", 8.0),
@@ -165,9 +172,12 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
     model = BodyModel.from_size(size)
     names = {"root_x": x, "root_y": 0.0, "root_z": size.hip_height, "root_yaw": math.degrees(yaw)}
     q = model.qpos_from_named(names, degrees=True)
-    q, score = _fit(model, q, camera, mask)
-    dims, model, q = _fit_size(height, q, camera, mask)
-    q, score = _fit(model, q, camera, mask)
+    points = None
+    if keypoints == "mediapipe":
+        points = detector.keypoints(frame, model.site_names)
+    q, score = _fit(model, q, camera, mask, points)
+    dims, model, q = _fit_size(height, q, camera, mask, points)
+    q, score = _fit(model, q, camera, mask, points)
     settings = {
         "sequence": {"frames": frames_entry, "fps": float(fps or getattr(source, "fps", None) or 30.0),
                      "foreground": foreground, "keypoints": keypoints},
@@ -237,14 +247,14 @@ SIZE_FACTORS = {
 }
 
 
-def _fit_size(height: float, q: np.ndarray, camera: Camera, mask):
+def _fit_size(height: float, q: np.ndarray, camera: Camera, mask, points=None):
     """Search the body's proportions (SIZE_FACTORS, each within 0.7 to 1.5 of the average)
     on the same score as the pose, for the given standing height.
 
     ``q`` is the pose fitted on the average body. Returns the [body.size] overrides (m), the
     model and the pose on it.
     """
-    score = _scorer(camera, mask)
+    score = _scorer(camera, mask, points)
     base = BodySize.from_height(height)
     factors = dict.fromkeys(SIZE_FACTORS, 1.0)
 
@@ -273,9 +283,17 @@ def _fit_size(height: float, q: np.ndarray, camera: Camera, mask):
     return best_fit
 
 
-def _scorer(camera: Camera, mask: np.ndarray):
-    """The fit's score of a model and pose: (IoU less a chamfer term, IoU); see _fit."""
+def _scorer(camera: Camera, mask: np.ndarray, points: np.ndarray | None = None):
+    """The fit's score of a model and pose: (IoU less a chamfer term and a keypoint term,
+    IoU); see _fit. ``points``: a detector's keypoints at the model's sites (S, 3: u, v,
+    confidence; NaN where none), or None."""
     import cv2
+
+    seen = np.zeros(0, int)
+    if points is not None:
+        seen = np.flatnonzero(np.isfinite(points).all(axis=1) & (points[:, 2] >= 0.5))
+        if len(seen):
+            weight = FIT_KEYPOINTS * points[seen, 2] / points[seen, 2].sum()
 
     to_mask = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 3)
     mask_rows = np.nonzero(mask)
@@ -285,25 +303,31 @@ def _scorer(camera: Camera, mask: np.ndarray):
         if id(model) not in maps:
             maps.clear()
             maps[id(model)] = RaycastMaps(model)
-        sil = maps[id(model)](model.kinematics(qq), camera).body >= 0
+        d = model.kinematics(qq)
+        sil = maps[id(model)](d, camera).body >= 0
         if not sil.any():
             return -1e9, 0.0
         to_model = cv2.distanceTransform((~sil).astype(np.uint8), cv2.DIST_L2, 3)
         chamfer = to_model[mask_rows].mean() + to_mask[sil].mean()
         u = iou(sil, mask)
-        return u - 0.02 * chamfer, u
+        score = u - 0.02 * chamfer
+        if len(seen):
+            uv = camera.project(d.site_xpos[seen])
+            miss = np.minimum(np.linalg.norm(uv - points[seen, :2], axis=1), 100.0)
+            score -= float(np.sum(weight * miss))
+        return score, u
 
     return overlap
 
 
-def _fit(model: BodyModel, q: np.ndarray, camera: Camera, mask: np.ndarray):
+def _fit(model: BodyModel, q: np.ndarray, camera: Camera, mask: np.ndarray, points=None):
     """Coordinate search of the pose (root position and the main joints) on silhouette overlap.
 
     The score is the IoU less a chamfer term (the mean distance, pixels, from the person's
     pixels to the model's and back), which still tells a limb where to go when it does not
     overlap its image at all.
     """
-    scorer = _scorer(camera, mask)
+    scorer = _scorer(camera, mask, points)
 
     def overlap(qq):
         return scorer(model, qq)

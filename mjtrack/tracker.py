@@ -91,6 +91,9 @@ KEYPOINT_SEEN = 0.5
 #: detector may be off: without the floor, a limb 20-40 pixels from its keypoints (a
 #: runner's forearm on the trunk) had its rows weighed down to a fifth.
 KEYPOINT_SCALE = 20.0
+#: A limb's keypoints are taken the other way round where that misses the model's limbs by
+#: less than this fraction of the miss the detector's labels give (see _keypoint_targets).
+KEYPOINT_SWAP = 0.7
 #: Grid step (pixels) of the silhouette refinement's overlap score.
 REFINE_STRIDE = 3
 #: Distances from the person's pixels count up to this, pixels.
@@ -340,8 +343,10 @@ class Tracker:
         ]
         self._stack_cache: dict = {}
         self._feet = [i for i, n in enumerate(model.site_names) if n.endswith(("_heel", "_toe"))]
-        # The sites as samples (kind 4: keypoint rows), and the sites of each limb on the left
-        # and the right, paired (the keypoint rows' left-right test).
+        # The sites as samples (kind 4: keypoint rows), and the sites of each limb below its
+        # shoulder or hip on the left and the right, paired (the keypoint rows' left-right
+        # test; in a side view a shoulder's or a hip's place in the image says more of the
+        # trunk's twist than of its side, and the two nearly coincide).
         nsite = m.nsite
         self._site_samples = _Samples(np.zeros((nsite, 2)), m.site_bodyid.astype(int).copy(),
                                       m.site_pos.copy(), 4_000_000 + m.site_bodyid.astype(int),
@@ -349,7 +354,7 @@ class Tracker:
                                       np.zeros((nsite, 4)))  # fmt: skip
         sites = list(model.site_names)
         self._limb_sites = []
-        for parts in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle", "heel", "toe")):
+        for parts in (("elbow", "wrist"), ("knee", "ankle", "heel", "toe")):
             pair = [[sites.index(f"{side}_{p}") for p in parts if f"{side}_{p}" in sites]
                     for side in ("left", "right")]  # fmt: skip
             if pair[0] and len(pair[0]) == len(pair[1]):
@@ -734,24 +739,27 @@ class Tracker:
         keypoints (S', 3: u, v, confidence), for the model's sites projected at ``uv``
         (S, 2).
 
-        A detector that sees a person in profile often swaps their left and right limbs: a
-        limb's keypoints (an arm's, a leg's) are taken either way round, whichever lies
-        nearer the model's two limbs at ``uv``.
+        A detector that sees a person in profile often swaps their left and right legs as
+        they cross: a limb's keypoints below the shoulder or hip are taken the other way
+        round where that lies nearer the model's two limbs at ``uv`` by a clear margin
+        (KEYPOINT_SWAP), judged on all the limb's keypoints seen. Where the model cannot tell
+        (its two arms hang alike), the detector's labels stand.
         """
         points = np.array(self.keypoints(frame), dtype=float)
         m = self.model.model
         ok = np.isfinite(points).all(axis=1) & (points[:, 2] >= KEYPOINT_SEEN)
         for left, right in self._limb_sites:
-            both = ok[left] & ok[right]
-            if not both.any():
+            seen = ok[left] | ok[right]
+            if not seen.any():
                 continue
-            a, b = left[both], right[both]
-            kept = np.nansum(np.linalg.norm(uv[a] - points[a, :2], axis=1)
-                             + np.linalg.norm(uv[b] - points[b, :2], axis=1))  # fmt: skip
-            swapped = np.nansum(np.linalg.norm(uv[a] - points[b, :2], axis=1)
-                                + np.linalg.norm(uv[b] - points[a, :2], axis=1))  # fmt: skip
-            if swapped < kept:
-                points[a], points[b] = points[b].copy(), points[a].copy()
+            miss = lambda a, b: np.linalg.norm(uv[a] - points[b, :2], axis=1)  # noqa: E731
+            kept = np.sum(np.where(ok[left], miss(left, left), 0.0)) + np.sum(
+                np.where(ok[right], miss(right, right), 0.0))  # fmt: skip
+            swapped = np.sum(np.where(ok[left], miss(right, left), 0.0)) + np.sum(
+                np.where(ok[right], miss(left, right), 0.0))  # fmt: skip
+            if swapped < KEYPOINT_SWAP * kept:
+                points[left], points[right] = points[right].copy(), points[left].copy()
+                ok[left], ok[right] = ok[right].copy(), ok[left].copy()
         tracked = np.isin(m.site_bodyid, self.params.bodies)
         use = np.flatnonzero(ok & tracked & np.isfinite(uv).all(axis=1))
         return use, points[use]

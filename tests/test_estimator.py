@@ -191,9 +191,9 @@ def test_keypoints_draw_a_misplaced_arm_to_them(body_model, scene, given):
     truth = np.column_stack([cam.project(body_model.kinematics(q0).site_xpos),
                              np.ones(len(sites))])  # fmt: skip
     truth[sites.index("head")] = np.nan  # (a site no detector gives)
-    if given == "swapped":
+    if given == "swapped":  # the limbs below the shoulders and hips, left for right
         other = [s.replace("left_", "R_").replace("right_", "left_").replace("R_", "right_")
-                 for s in sites]  # fmt: skip
+                 if not s.endswith(("shoulder", "hip")) else s for s in sites]  # fmt: skip
         truth = truth[[sites.index(s) for s in other]]
     keypoints = None if given == "none" else (lambda frame: truth)
     options = TrackOptions(keypoints=1.0, reacquire=False, find_limbs=False)
