@@ -41,7 +41,7 @@ class Background:
         if len(indices) < 3:
             raise MjtrackError("a background model needs at least 3 frames")
         picks = np.unique(np.linspace(0, len(indices) - 1, min(samples, len(indices))).astype(int))
-        stack = np.stack([_rgb(read(indices[i])) for i in picks])
+        stack = np.stack([float_rgb(read(indices[i])) for i in picks])
         image = np.median(stack, axis=0).astype(np.float32)
         # The background's noise: the median absolute deviation of the frames about the median.
         noise = float(1.4826 * np.median(np.abs(stack - image[None]).max(axis=3)))
@@ -69,7 +69,7 @@ class Background:
             A pixel whose brightness is this fraction of the background's, with the same
             chromaticity (within ``chroma``), is background in shadow; ``None`` for no test.
         """
-        rgb = np.ascontiguousarray(_rgb(frame))
+        rgb = np.ascontiguousarray(float_rgb(frame))
         d = cv2.absdiff(rgb, self.image)
         fg = np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2]) > max(k * self.noise, 6.0)
         if shadow is not None and fg.any():
@@ -121,7 +121,8 @@ class Background:
         return (ncc > 0.5) | ((vb < flat) & (vg < flat))
 
 
-def _rgb(image: np.ndarray) -> np.ndarray:
+def float_rgb(image: np.ndarray) -> np.ndarray:
+    """An image (H, W, 3) float32 in 0-255 from RGB, RGBA or grey frames, 8 or 16 bit."""
     a = np.asarray(image)
     if a.dtype == np.uint16:
         a = a / 257.0

@@ -18,6 +18,7 @@ import warnings
 import cv2
 import numpy as np
 
+from .background import float_rgb
 from .errors import MjtrackError
 
 #: Frames are scaled down to at most this many pixels on their long side for the segmenter
@@ -62,12 +63,12 @@ class PersonMasks:
     Parameters
     ----------
     read : callable
-        Frame index to an RGB image (H, W, 3) uint8.
+        Frame index to an image (H, W, 3) RGB, or grey, RGBA, 8 or 16 bit.
     frames : sequence of int
         The sequence's frames, in order; all are segmented on the first call.
-    complexity : {0, 1, 2}
-        MediaPipe's pose model: 0 lite, 1 full, 2 heavy (whose weights its package does not
-        carry: it downloads them, so it is refused here).
+    complexity : {0, 1}
+        MediaPipe's pose model: 0 lite, 1 full (its heavy model, 2, is not in its package: it
+        would download it).
     """
 
     def __init__(self, read, frames, *, complexity: int = 1):
@@ -114,9 +115,10 @@ class PersonMasks:
             ) as model,
         ):
             for f in self._frames:
-                image = np.ascontiguousarray(np.asarray(self._read(f))[..., :3])
-                if image.dtype != np.uint8:
-                    image = np.clip(image, 0, 255).astype(np.uint8)
+                # RGB uint8 from grey, RGBA or 16-bit frames too.
+                image = np.ascontiguousarray(
+                    np.clip(float_rgb(self._read(f)), 0, 255).astype(np.uint8)
+                )
                 h, w = image.shape[:2]
                 scale = min(1.0, SEGMENT_SIDE / max(h, w))
                 small = image

@@ -748,15 +748,15 @@ class Tracker:
         points = np.array(self.keypoints(frame), dtype=float)
         m = self.model.model
         ok = np.isfinite(points).all(axis=1) & (points[:, 2] >= KEYPOINT_SEEN)
+
+        def miss(sites, labels):  # pixels from the sites to the keypoints labelled so, seen
+            return np.where(ok[labels], np.linalg.norm(uv[sites] - points[labels, :2], axis=1), 0)
+
         for left, right in self._limb_sites:
-            seen = ok[left] | ok[right]
-            if not seen.any():
+            if not (ok[left] | ok[right]).any():
                 continue
-            miss = lambda a, b: np.linalg.norm(uv[a] - points[b, :2], axis=1)  # noqa: E731
-            kept = np.sum(np.where(ok[left], miss(left, left), 0.0)) + np.sum(
-                np.where(ok[right], miss(right, right), 0.0))  # fmt: skip
-            swapped = np.sum(np.where(ok[left], miss(right, left), 0.0)) + np.sum(
-                np.where(ok[right], miss(left, right), 0.0))  # fmt: skip
+            kept = np.sum(miss(left, left)) + np.sum(miss(right, right))
+            swapped = np.sum(miss(right, left)) + np.sum(miss(left, right))
             if swapped < KEYPOINT_SWAP * kept:
                 points[left], points[right] = points[right].copy(), points[left].copy()
                 ok[left], ok[right] = ok[right].copy(), ok[left].copy()
