@@ -215,9 +215,12 @@ class Sequence:
         """Frame index to the person's pixels (H, W) bool.
 
         From the ``[sequence] foreground`` setting: ``"background"`` (the default) is a median
-        background, for a fixed camera only, built on the first call (it reads frames spread
-        over the whole sequence), with the last few masks kept; ``"person"`` is MediaPipe's
-        person segmentation (:mod:`mjtrack.person`), made for every frame on the first call.
+        background, for a fixed camera only, built on first use (it reads frames spread over
+        the whole sequence), with the last few masks kept; ``"person"`` is MediaPipe's person
+        segmentation (:mod:`mjtrack.person`), made for every frame on the first call. The
+        segmenter finds a person only once most of them shows: with a fixed camera, a frame
+        where it finds nobody takes the median background's mask (the shared walk's first 35
+        frames, where she comes into view).
 
         Parameters
         ----------
@@ -226,19 +229,31 @@ class Sequence:
         """
         size = size or (self.width, self.height)
         if self.foreground == "person":
-            return self._person_masks(size)
+            person = self._person_masks(size)
+            if not self.fixed_camera:
+                return person
+            background = self._background_masks(size)
+
+            def either(frame: int) -> np.ndarray:
+                found = person(frame)
+                return found if found.any() else background(frame)
+
+            return either
         if not self.fixed_camera:
             raise MjtrackError(f"{self.settings_path}: the camera moves; no background model")
+        return self._background_masks(size)
+
+    def _background_masks(self, size: tuple[int, int]):
         from .background import Background
 
         read = self.resized(size)[2]
-        if self._background.get(size) is None:
-            self._background[size] = Background.from_frames(read, self.frames)
-        bg, recent = self._background[size], {}
+        recent = {}
 
         def mask(frame: int) -> np.ndarray:
             if frame not in recent:
-                recent[frame] = bg.mask(read(frame))
+                if self._background.get(size) is None:
+                    self._background[size] = Background.from_frames(read, self.frames)
+                recent[frame] = self._background[size].mask(read(frame))
                 while len(recent) > 4:
                     del recent[next(iter(recent))]
             return recent[frame]

@@ -92,3 +92,18 @@ def test_init_and_run_with_mediapipe_end_to_end(tmp_path, synth_seq, capsys):
     assert main(["iou", str(seq), str(tmp_path / "r.npz"), "-q"]) == 0
     mean = float(capsys.readouterr().out.split("mean ")[1].split(",")[0])
     assert mean > 0.6
+
+
+def test_where_the_segmenter_finds_nobody_a_fixed_camera_takes_the_background(synth_seq):
+    """MediaPipe finds a person only once most of them shows; a person coming into view is
+    still in the median background's mask, which stands in for the frames it finds nobody."""
+    folder = synth_seq(frames=12, camera="fixed")
+    background = Sequence(folder).masks()
+    seq = Sequence(folder)
+    seq.foreground = "person"  # (as [sequence] foreground = "person" gives, without MediaPipe)
+    found = np.zeros((seq.height, seq.width), bool)
+    found[10:20, 10:20] = True
+    seq._person_masks = lambda size: lambda frame: found if frame % 2 else np.zeros_like(found)
+    masks = seq.masks()
+    assert np.array_equal(masks(3), found)
+    assert background(4).sum() > 500 and np.array_equal(masks(4), background(4))
