@@ -190,12 +190,15 @@ class BodyModel:
         v = np.asarray(qpos)[adr]
         return [self.joint_names[i] for i in j[(v < lo - tol) | (v > hi + tol)]]
 
-    def range_excess(self, qpos: np.ndarray) -> float:
+    def range_excess(self, qpos: np.ndarray, *, skip: np.ndarray | None = None) -> float:
         """How far (rad or m) ``qpos`` goes past its limited hinge and slide joints' ranges at
-        most; 0 inside them."""
-        _, adr, lo, hi = self._ranges
+        most; 0 inside them. ``skip``: (njnt,) bool, joints not counted."""
+        j, adr, lo, hi = self._ranges
         v = np.asarray(qpos)[adr]
-        return float(max(0.0, np.max(lo - v, initial=0.0), np.max(v - hi, initial=0.0)))
+        over = np.maximum(lo - v, v - hi)
+        if skip is not None:
+            over = over[~skip[j]]
+        return float(max(0.0, np.max(over, initial=0.0)))
 
     def clip_to_range(self, qpos: np.ndarray) -> bool:
         """Clip limited hinge and slide joints of ``qpos`` in place; True if any was clipped."""

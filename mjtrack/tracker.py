@@ -84,6 +84,9 @@ LIMB_SEEN = 0.5
 #: A leg searched for in vain is not searched for again for this long, s (it is still
 #: where the print does not show, and a search costs 0.1-0.5 s).
 LIMB_WAIT = 0.1
+#: A step that pushes a joint past its range degrades the frame, unless the joint's body is
+#: hidden by more than this (see TrackOptions.range_slack).
+PUSH_HIDDEN = 0.5
 #: Keypoints a detector is less sure of than this (its confidence, 0 to 1) are not used.
 KEYPOINT_SEEN = 0.5
 #: The keypoint rows' robust scale is at least this, pixels. Most keypoints of a frame land
@@ -516,7 +519,8 @@ class Tracker:
     def _status(self, residual, level, support, pushed, q_next, legs_off=False) -> str:
         """ok, degraded or lost, from the residual against its running level, the support,
         whether the step pushed a joint past its range by more than ``range_slack`` (a
-        straight knee resting at its limit is no sign of trouble) and whether a leg is off
+        straight knee resting at its limit is no sign of trouble, nor is a hidden part's joint
+        pushed past it) and whether a leg is off
         the person where the search found it nowhere (``legs_off``, see
         :meth:`_find_limbs`); once lost, a run stays lost. (The condition number of the image
         rows alone is logged and warned about, not counted: the priors hold what it leaves
@@ -1497,7 +1501,11 @@ class Tracker:
         stages["solve"] = t3 - t2
         # 5. integrate
         q_next = self._moved(q_t, vel)
-        pushed = self.model.range_excess(q_next) > o.range_slack
+        # A joint of a part the camera hardly sees (a far elbow behind the trunk, held
+        # straight) can be pushed past its range by rows that do not see it: no sign that
+        # the tracking is off.
+        unseen = hidden[self.model.model.jnt_bodyid] > PUSH_HIDDEN
+        pushed = self.model.range_excess(q_next, skip=unseen) > o.range_slack
         clipped = self.model.clip_to_range(q_next)
         if clipped:  # the velocity that was really applied
             dq = np.empty(self.model.nv)

@@ -347,6 +347,11 @@ def test_a_joint_resting_at_its_limit_is_not_a_degraded_frame(body_model):
         assert body_model.range_excess(q) == pytest.approx(past)
         pushed = body_model.range_excess(q) > tracker.options.range_slack
         assert tracker._status(1.0, None, 1.0, pushed, q) == status
+    # A hidden part's joint pushed past its range is not counted (Tracker.step skips it).
+    skip = (
+        body_model.model.jnt_bodyid == body_model.model.jnt_bodyid[body_model.joint_id("left_knee")]
+    )
+    assert body_model.range_excess(q, skip=skip) == 0.0
 
 
 def test_a_run_resumed_in_its_second_pass_ends_as_an_uninterrupted_one(synth_seq, tmp_path):
