@@ -82,21 +82,23 @@ class PersonMasks:
         self._shape: tuple[int, int] | None = None
 
     def __call__(self, frame: int) -> np.ndarray:
+        bits = self._frame_bits(frame)
+        h, w = self._shape
+        return np.unpackbits(bits, count=h * w).reshape(h, w).astype(bool)
+
+    def _frame_bits(self, frame: int) -> np.ndarray:
+        """The packed mask of ``frame``, every frame segmented on the first call."""
         if self._bits is None:
             self._segment_all()
         if frame not in self._bits:
             raise MjtrackError(f"frame {frame}: not a frame of the sequence")
-        h, w = self._shape
-        return np.unpackbits(self._bits[frame], count=h * w).reshape(h, w).astype(bool)
+        return self._bits[frame]
 
     def keypoints(self, frame: int, sites) -> np.ndarray:
         """The landmarks at the named sites in ``frame``: (S, 3) of u, v (pixels of the
         frame) and MediaPipe's visibility (0 to 1); rows of NaN where the site has no landmark
         (see LANDMARKS) or nobody was found."""
-        if self._bits is None:
-            self._segment_all()
-        if frame not in self._bits:
-            raise MjtrackError(f"frame {frame}: not a frame of the sequence")
+        self._frame_bits(frame)  # (segments the frames, checks the frame)
         out = np.full((len(sites), 3), np.nan)
         points = self._points.get(frame)
         if points is not None:

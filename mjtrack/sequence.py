@@ -75,7 +75,7 @@ class Sequence:
                 raise MjtrackError(
                     f'{where}: [sequence] {key} = "{value}" needs MediaPipe: {INSTALL_HINT}'
                 )
-        self._person = None  # PersonMasks, made on the first call of masks()
+        self._person = None  # PersonMasks, made on first use (see _segmenter)
         self.frames = list(self.source.indices)
         cam = s["camera"]
         self.width, self.height = int(cam["width"]), int(cam["height"])
@@ -260,16 +260,21 @@ class Sequence:
 
         return mask
 
-    def _person_masks(self, size: tuple[int, int]):
+    def _segmenter(self):
+        """MediaPipe's masks and keypoints of the frames (made on first use)."""
         from .person import PersonMasks
 
         if self._person is None:
             self._person = PersonMasks(self.source.read, self.frames)
+        return self._person
+
+    def _person_masks(self, size: tuple[int, int]):
+        person = self._segmenter()
         if size == (self.width, self.height):
-            return self._person
+            return person
 
         def mask(frame: int) -> np.ndarray:
-            full = self._person(frame).astype(np.uint8)
+            full = person(frame).astype(np.uint8)
             return cv2.resize(full, size, interpolation=cv2.INTER_NEAREST).astype(bool)
 
         return mask
@@ -283,12 +288,11 @@ class Sequence:
         if self.detector == "none":
             return None
         size = size or (self.width, self.height)
-        self._person_masks(size)  # (makes the segmenter)
-        sites = self.model.site_names
+        person, sites = self._segmenter(), self.model.site_names
         sx, sy = size[0] / self.width, size[1] / self.height
 
         def points(frame: int) -> np.ndarray:
-            out = self._person.keypoints(frame, sites)
+            out = person.keypoints(frame, sites)
             # Pixel centres at whole numbers in both sizes.
             out[:, 0] = (out[:, 0] + 0.5) * sx - 0.5
             out[:, 1] = (out[:, 1] + 0.5) * sy - 0.5
