@@ -119,10 +119,10 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
         raise MjtrackError(f"--foreground {foreground}: expected one of auto, person, background")
     if keypoints not in ("auto", "mediapipe", "none"):
         raise MjtrackError(f"--keypoints {keypoints}: expected one of auto, mediapipe, none")
-    if foreground == "auto":
-        foreground = "person" if person.available() else "background"
-    if keypoints == "auto":
-        keypoints = "mediapipe" if person.available() else "none"
+    if "auto" in (foreground, keypoints):
+        have = person.available()
+        foreground = ("person" if have else "background") if foreground == "auto" else foreground
+        keypoints = ("mediapipe" if have else "none") if keypoints == "auto" else keypoints
     detector = None
     if foreground == "person" or keypoints == "mediapipe":
         detector = person.PersonMasks(source.read, source.indices)
@@ -221,7 +221,7 @@ def _facing(segmenter, indices, frame: int) -> float | None:
     for f in list(indices)[max(0, i - 5) : i + 6]:
         p = segmenter.keypoints(f, feet)
         for heel, toe in ((p[0], p[1]), (p[2], p[3])):
-            if np.isfinite([heel, toe]).all() and min(heel[2], toe[2]) >= 0.5:
+            if np.isfinite([heel, toe]).all() and min(heel[2], toe[2]) >= person.SEEN:
                 votes.append(toe[0] - heel[0])
     if not votes:
         return None
@@ -291,7 +291,7 @@ def _scorer(camera: Camera, mask: np.ndarray, points: np.ndarray | None = None):
 
     seen = np.zeros(0, int)
     if points is not None:
-        seen = np.flatnonzero(np.isfinite(points).all(axis=1) & (points[:, 2] >= 0.5))
+        seen = np.flatnonzero(np.isfinite(points).all(axis=1) & (points[:, 2] >= person.SEEN))
         if len(seen):
             weight = FIT_KEYPOINTS * points[seen, 2] / points[seen, 2].sum()
 

@@ -26,6 +26,8 @@ from .errors import MjtrackError
 SEGMENT_SIDE = 640
 #: A pixel is the person's where the segmenter's probability passes this.
 THRESHOLD = 0.5
+#: Keypoints the detector is less sure of than this (its visibility, 0 to 1) are not used.
+SEEN = 0.5
 #: The model's keypoint sites and MediaPipe Pose's landmarks at them (its 33 landmarks, by
 #: index; MediaPipe's left is the person's left, as the model's is).
 LANDMARKS = {"left_shoulder": 11, "right_shoulder": 12, "left_elbow": 13, "right_elbow": 14,

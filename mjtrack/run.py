@@ -107,7 +107,8 @@ def run_sequence(
     # Large frames are tracked at a working size (the result's cameras are the frames' own).
     size = seq.work_size(int(ts.get("work_size", WORK_SIZE)))
     load, camera_at, _ = seq.resized(size)
-    # A fixed camera gives the person's pixels (a median background): the silhouette rows.
+    # The person's pixels (a fixed camera's median background, or MediaPipe's segmentation):
+    # the silhouette rows; a detector's keypoints: the keypoint rows.
     masks = seq.masks(size) if seq.has_masks and opts.silhouette > 0 else None
     if masks is not None:
         masks = _checked_masks(seq, masks, q0, camera_at(start), start, warn)

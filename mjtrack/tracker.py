@@ -35,6 +35,7 @@ from .maps import MovedMaps, RaycastMaps, near_occluder, projected_areas, surfac
 from .model import BodyModel
 from .options import STAGES, FrameLog, TrackOptions
 from .params import ParamSet
+from .person import SEEN as KEYPOINT_SEEN  # (a detector keypoint counts from this confidence)
 from .priors import PosePriors
 from .solve import (
     condition_number,
@@ -87,8 +88,6 @@ LIMB_WAIT = 0.1
 #: A step that pushes a joint past its range degrades the frame, unless the joint's body is
 #: hidden by more than this (see TrackOptions.range_slack).
 PUSH_HIDDEN = 0.5
-#: Keypoints a detector is less sure of than this (its confidence, 0 to 1) are not used.
-KEYPOINT_SEEN = 0.5
 #: The keypoint rows' robust scale is at least this, pixels. Most keypoints of a frame land
 #: within a pixel or two of their sites, so their median misfit says little of how far a
 #: detector may be off: without the floor, a limb 20-40 pixels from its keypoints (a
