@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import re
 from pathlib import Path
 
@@ -65,6 +66,16 @@ class FrameSource:
 
     def __len__(self) -> int:
         return len(self.indices)
+
+    def fingerprint(self) -> str:
+        """A digest of the frames' files (names, sizes and modification times): it changes
+        when the frames do (see :class:`mjtrack.person.PersonMasks`' cache)."""
+        files = [self.path] if self._files is None else [self._files[i] for i in self.indices]
+        digest = hashlib.sha1()
+        for p in files:
+            st = p.stat()
+            digest.update(f"{p.name}:{st.st_size}:{st.st_mtime_ns};".encode())
+        return digest.hexdigest()
 
     def name(self, index: int) -> str:
         if self._files is not None:

@@ -125,7 +125,9 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
         keypoints = ("mediapipe" if have else "none") if keypoints == "auto" else keypoints
     detector = None
     if foreground == "person" or keypoints == "mediapipe":
-        detector = person.PersonMasks(source.read, source.indices)
+        detector = person.PersonMasks(source.read, source.indices,
+                                      cache=folder / person.CACHE_FILE,
+                                      key=source.fingerprint())  # fmt: skip
     if foreground == "person":
         segmenter = detector
     else:

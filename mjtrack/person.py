@@ -6,20 +6,26 @@ them. MediaPipe's pose model (Bazarevsky et al. 2020, "BlazePose") segments the 
 itself, offline, from weights that ship inside its package (``pip install 'mjtrack[person]'``).
 
 The model runs in its video mode, which follows the person from frame to frame, so a
-sequence's masks are made once, in order, and kept (packed to bits) for the command's life.
+sequence's masks are made once, in order, and kept (packed to bits) for the command's life,
+and in a file beside the sequence (CACHE_FILE), so that ``init``, ``run`` and ``iou`` each
+find them there: MediaPipe takes 44 ms a frame here (18 s for the shared 401-frame walk).
 """
 
 from __future__ import annotations
 
 import contextlib
+import importlib.metadata
 import os
 import warnings
+import zipfile
+from pathlib import Path
 
 import cv2
 import numpy as np
 
 from .background import float_rgb
 from .errors import MjtrackError
+from .io import write_npz
 
 #: Frames are scaled down to at most this many pixels on their long side for the segmenter
 #: (it works at 256x256 inside); the masks come back at the frames' own size.
@@ -34,6 +40,8 @@ LANDMARKS = {"left_shoulder": 11, "right_shoulder": 12, "left_elbow": 13, "right
              "left_wrist": 15, "right_wrist": 16, "left_hip": 23, "right_hip": 24,
              "left_knee": 25, "right_knee": 26, "left_ankle": 27, "right_ankle": 28,
              "left_heel": 29, "right_heel": 30, "left_toe": 31, "right_toe": 32}  # fmt: skip
+#: The file (beside the frames) that keeps a sequence's masks and keypoints between commands.
+CACHE_FILE = "person_masks.npz"
 #: What to install for the segmenter (the newest MediaPipe whose package carries its pose
 #: model and accepts NumPy 2).
 INSTALL_HINT = "pip install 'mjtrack[person]' (MediaPipe 0.10.14)"
@@ -71,14 +79,23 @@ class PersonMasks:
     complexity : {0, 1}
         MediaPipe's pose model: 0 lite, 1 full (its heavy model, 2, is not in its package: it
         would download it).
+    cache : Path, optional
+        A file that keeps the masks and keypoints (made atomically): where it holds those of
+        the same frames (``key``), MediaPipe version and options, they are read from it, and
+        else they are made and written to it (where the folder can be written).
+    key : str
+        What identifies the frames' content, e.g. :meth:`mjtrack.frames.FrameSource.fingerprint`.
     """
 
-    def __init__(self, read, frames, *, complexity: int = 1):
+    def __init__(self, read, frames, *, complexity: int = 1, cache: str | Path | None = None,
+                 key: str = ""):  # fmt: skip
         if complexity not in (0, 1):
             raise MjtrackError(f"complexity: expected 0 or 1, got {complexity!r}")
         self._read = read
         self._frames = list(frames)
         self._complexity = complexity
+        self._cache = None if cache is None else Path(cache)
+        self._key = key
         self._bits: dict[int, np.ndarray] | None = None
         self._points: dict[int, np.ndarray] = {}  # frame -> (33, 3): u, v (px), visibility
         self._shape: tuple[int, int] | None = None
@@ -109,7 +126,46 @@ class PersonMasks:
                     out[i] = points[LANDMARKS[name]]
         return out
 
+    def _cache_key(self) -> str:
+        """The frames' key, MediaPipe's version and the options the masks depend on."""
+        return (f"{self._key}|mediapipe {_version()}|complexity {self._complexity}|"
+                f"side {SEGMENT_SIDE}|threshold {THRESHOLD}")  # fmt: skip
+
+    def _load_cache(self) -> bool:
+        """Take the masks and keypoints from the cache file where it holds these frames'."""
+        if self._cache is None or not self._cache.is_file():
+            return False
+        try:
+            with np.load(self._cache) as z:
+                if str(z["key"]) != self._cache_key() or z["frames"].tolist() != self._frames:
+                    return False
+                bits, points, shape = z["bits"], z["points"], tuple(int(v) for v in z["shape"])
+        except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile):
+            return False  # unreadable: made again (and written over)
+        if bits.shape[0] != len(self._frames) or points.shape != (len(self._frames), 33, 3):
+            return False
+        self._shape = shape
+        self._bits = dict(zip(self._frames, bits, strict=True))
+        self._points = {f: p for f, p in zip(self._frames, points, strict=True)
+                        if not np.isnan(p).all()}  # fmt: skip
+        return True
+
+    def _save_cache(self) -> None:
+        if self._cache is None:
+            return
+        points = np.full((len(self._frames), 33, 3), np.nan)
+        for i, f in enumerate(self._frames):
+            if f in self._points:
+                points[i] = self._points[f]
+        arrays = {"key": np.array(self._cache_key()), "frames": np.array(self._frames),
+                  "shape": np.array(self._shape), "points": points,
+                  "bits": np.stack([self._bits[f] for f in self._frames])}  # fmt: skip
+        with contextlib.suppress(OSError, MjtrackError):  # a folder that cannot be written
+            write_npz(self._cache, arrays, allow_nonfinite=("points",))
+
     def _segment_all(self) -> None:
+        if self._load_cache():
+            return
         pose = _pose_module()
         bits = {}
         with (
@@ -145,6 +201,14 @@ class PersonMasks:
                 self._shape = (h, w)
                 bits[f] = np.packbits(mask.reshape(-1))
         self._bits = bits
+        self._save_cache()
+
+
+def _version() -> str:
+    try:
+        return importlib.metadata.version("mediapipe")
+    except importlib.metadata.PackageNotFoundError:
+        return "none"
 
 
 @contextlib.contextmanager

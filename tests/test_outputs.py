@@ -144,3 +144,19 @@ def test_plot_and_overlay_sheet_have_the_stated_size(tracked, tmp_path):
     from mjtrack.video import read_video_info
 
     assert read_video_info(video)[0] == 40
+
+
+def test_written_files_get_the_usual_mode_not_a_temporary_files(tmp_path):
+    """Files are written to a temporary file and renamed; the temporary file is private
+    (0600), the result takes the mode the umask gives."""
+    import os
+
+    from mjtrack.io import write_text
+
+    old = os.umask(0o022)
+    try:
+        write_text(tmp_path / "a.txt", "x")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "a.txt").stat().st_mode & 0o777 == 0o644
+    assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]

@@ -88,6 +88,7 @@ def test_init_and_run_with_mediapipe_end_to_end(tmp_path, synth_seq, capsys):
     s = tomllib.loads((seq / "sequence.toml").read_text())
     assert s["sequence"]["foreground"] == "person" and s["sequence"]["keypoints"] == "mediapipe"
     assert abs(s["pose"]["root_yaw"]) < 1.0  # the synthetic walker faces +x, to the right
+    assert (seq / "person_masks.npz").is_file()  # (run and iou read MediaPipe's output there)
     assert main(["run", str(seq), "-q", "-o", str(tmp_path / "r.npz")]) == 0
     assert main(["iou", str(seq), str(tmp_path / "r.npz"), "-q"]) == 0
     mean = float(capsys.readouterr().out.split("mean ")[1].split(",")[0])
@@ -107,3 +108,80 @@ def test_where_the_segmenter_finds_nobody_a_fixed_camera_takes_the_background(sy
     masks = seq.masks()
     assert np.array_equal(masks(3), found)
     assert background(4).sum() > 500 and np.array_equal(masks(4), background(4))
+
+
+class _FakePose:
+    """Stands in for MediaPipe's pose module: a person mask of the pixels brighter than 128
+    and one landmark at their centre; ``calls`` counts the frames it was given."""
+
+    calls = 0
+
+    class Pose:
+        def __init__(self, **options):
+            pass
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def process(self, image):
+            from types import SimpleNamespace
+
+            _FakePose.calls += 1
+            bright = image.mean(axis=2) > 128
+            v, u = np.nonzero(bright)
+            h, w = bright.shape
+            marks = [
+                SimpleNamespace(x=(u.mean() + 0.5) / w, y=(v.mean() + 0.5) / h, visibility=0.9)
+            ]
+            return SimpleNamespace(segmentation_mask=bright.astype(np.float32),
+                                   pose_landmarks=SimpleNamespace(landmark=marks * 33))  # fmt: skip
+
+
+def test_masks_and_keypoints_are_kept_beside_the_frames(tmp_path, monkeypatch):
+    """The second command on the same frames reads MediaPipe's output from the cache file and
+    runs no model; other frames' content, or a damaged file, makes them again."""
+    from mjtrack import person
+
+    monkeypatch.setattr(person, "_pose_module", lambda: _FakePose)
+    frames = {}
+    for f in range(5):
+        image = np.zeros((40, 60, 3), np.uint8)
+        image[10:30, 5 + 8 * f : 15 + 8 * f] = 200
+        frames[f] = image
+    cache = tmp_path / person.CACHE_FILE
+
+    def made(key):
+        _FakePose.calls = 0
+        masks = person.PersonMasks(frames.__getitem__, range(5), cache=cache, key=key)
+        out = [(masks(f), masks.keypoints(f, ["left_shoulder", "head"])) for f in range(5)]
+        return out, _FakePose.calls
+
+    first, calls = made("a")
+    assert calls == 5 and cache.is_file()
+    assert first[2][0].sum() == 200 and first[2][0][20, 25]
+    assert np.allclose(first[2][1][0], [25.5, 19.5, 0.9]) and np.isnan(first[2][1][1]).all()
+    again, calls = made("a")
+    assert calls == 0
+    for (m0, k0), (m1, k1) in zip(first, again, strict=True):
+        assert np.array_equal(m0, m1) and np.array_equal(k0, k1, equal_nan=True)
+    assert made("b")[1] == 5  # other frames under the same name
+    cache.write_bytes(b"not a zip file")
+    assert made("b")[1] == 5  # damaged: made again, and written over
+    assert made("b")[1] == 0
+
+
+def test_the_frames_fingerprint_changes_with_their_files(synth_seq, tmp_path):
+    import os
+    import shutil
+
+    from mjtrack.frames import FrameSource
+
+    frames = shutil.copytree(synth_seq(frames=4) / "frames", tmp_path / "frames")
+    before = FrameSource(frames).fingerprint()
+    assert FrameSource(frames).fingerprint() == before
+    first = sorted(frames.iterdir())[0]
+    os.utime(first, ns=(0, first.stat().st_mtime_ns + 1))
+    assert FrameSource(frames).fingerprint() != before
