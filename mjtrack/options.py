@@ -57,8 +57,9 @@ class TrackOptions:
     residual_floor : float
         The running level is at least this, grey levels (a still scene has zero residual).
     range_slack : float
-        A frame is degraded when its step would take a joint more than this (rad or m) past
-        its range (it is clipped to the range either way).
+        A frame is degraded when the rows push a joint more than this (rad or m) past its
+        range: the unbounded step would take it there (the step is kept within the ranges
+        either way).
     degraded_support, lost_support, lost_frames : float, float, int
         A frame whose support (FrameLog.support) is below ``degraded_support`` is degraded;
         below ``lost_support`` for ``lost_frames`` frames in a row, tracking is lost.

@@ -87,6 +87,46 @@ def solve_step(
     return s
 
 
+def bounded_step(
+    A: np.ndarray,
+    rho: np.ndarray,
+    w: np.ndarray,
+    H: np.ndarray,
+    g: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    free: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`solve_step` with ``lo <= s <= hi`` (k,), the joint ranges as bounds on the step.
+
+    An active set, as an inverse-kinematics solver keeps its joint limits (mink's
+    ``ConfigurationLimit``): the parameters whose step passes a bound are held at it and the
+    others solved again with them fixed, until none passes. The rest then make up for a joint
+    held at its limit, which clipping the unbounded step afterwards would not.
+
+    Returns
+    -------
+    s : (k,) ndarray
+        The step.
+    excess : (k,) ndarray
+        How far past its bounds the unbounded step went (rad or m; 0 within them): how hard
+        the rows push against a limit.
+    """
+    k = A.shape[1]
+    free = np.ones(k, bool) if free is None else np.asarray(free, bool)
+    s = solve_step(A, rho, w, H, g, free)
+    excess = np.maximum(0.0, np.maximum(lo - s, s - hi))
+    held = np.zeros(k, bool)
+    for _ in range(k):
+        out = free & ~held & ((s < lo) | (s > hi))
+        if not out.any():
+            break
+        held |= out
+        fixed = np.where(held, np.clip(s, lo, hi), 0.0)
+        s = solve_step(A, rho + A @ fixed, w, H, g + H @ fixed, free & ~held) + fixed
+    return s, excess
+
+
 def condition_number(A: np.ndarray, w: np.ndarray, scale: np.ndarray) -> tuple[float, np.ndarray]:
     """Condition number of the weighted rows with parameters scaled by their expected size.
 

@@ -7,8 +7,9 @@ Each frame pair (t, t+1) goes through named stages:
 3. image: both images smoothed at scales tied to the limbs' width in pixels, coarse to fine;
 4. solve: at each scale, iterate: move the points by the current estimate, sample frame t+1
    there (the brightness difference e, 5.2), build the rows G J at the moved points, weight
-   them (equalised and robust), solve the regularised normal equations for a step; stop when
-   the sum of squared differences stops decreasing (5.3);
+   them (equalised and robust), solve the regularised normal equations for a step within the
+   joint ranges (:func:`mjtrack.solve.bounded_step`); stop when the sum of squared
+   differences stops decreasing (5.3);
 5. integrate: ``mj_integratePos`` by the estimate, joint ranges respected.
 
 The points keep their place on their bodies while moving, so the Jacobians are re-evaluated at
@@ -38,11 +39,11 @@ from .params import ParamSet
 from .person import SEEN as KEYPOINT_SEEN  # (a detector keypoint counts from this confidence)
 from .priors import PosePriors
 from .solve import (
+    bounded_step,
     condition_number,
     equalising_weights,
     huber_weights,
     robust_scale,
-    solve_step,
 )
 
 #: Trunk anchors are judged by their foreshortening once the root has turned by more than this
@@ -222,6 +223,10 @@ class _Problem:
     floor_h: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     floor_J: np.ndarray | None = None
     floor_c: float = 0.0
+    # Bounds (k,) on the parameter velocity that keep the limited joints in their ranges
+    # (None: unbounded).
+    vel_lo: np.ndarray | None = None
+    vel_hi: np.ndarray | None = None
 
     @functools.cached_property
     def _pose_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -266,6 +271,8 @@ class _Eval:
     wsum: float
     rows: np.ndarray | None = None
     weights: np.ndarray | None = None
+    excess: np.ndarray | None = None  # (k,) how far that system's unbounded step passed the
+    # joint ranges (see solve.bounded_step)
 
 
 class Tracker:
@@ -329,6 +336,16 @@ class Tracker:
         self._param_body = np.array(
             [int(m.dof_bodyid[dof]) if dof >= 0 else pelvis for dof in params._dofs], int
         )
+        # The parameters that are limited hinges and slides: their indices, qpos addresses
+        # and ranges (the bounds of the solve's step).
+        jnt = np.array([m.dof_jntid[dof] if dof >= 0 else 0 for dof in params._dofs], int)
+        limited = (np.array(params._dofs) >= 0) & m.jnt_limited[jnt].astype(bool)
+        limited &= np.isin(
+            m.jnt_type[jnt], (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+        )
+        self._limited = np.flatnonzero(limited)
+        self._limited_adr = m.jnt_qposadr[jnt[limited]]
+        self._limited_range = m.jnt_range[jnt[limited]]
         # The links re-acquired when they come back into view: knees and elbows (a foot shows
         # too few points to judge by).
         self._reacquirable = np.array([n.endswith(("knee", "elbow")) for n in params.names])
@@ -1045,13 +1062,18 @@ class Tracker:
                                 cur.grad, lv.groups)  # fmt: skip
             cur.rows, cur.weights = A, w
             _, H, g = p.prior(cur.vel)
-            step = solve_step(A, cur.rho, w, H * cur.wsum, g * cur.wsum, free)
+            # The step within the joints' ranges (the limited joints' bounds on it).
+            lo = -np.inf if p.vel_lo is None else p.vel_lo - cur.vel
+            hi = np.inf if p.vel_hi is None else p.vel_hi - cur.vel
+            step, excess = bounded_step(A, cur.rho, w, H * cur.wsum, g * cur.wsum, lo, hi, free)
+            cur.excess = excess
             iters += 1
             new = self._evaluate(p, level, cur.vel + step, cur.scale)
             if new.objective >= cur.objective:
                 break  # the step made it worse: keep the current estimate
             done = new.objective > cur.objective * (1 - o.tolerance)
-            new.rows, new.weights = A, w  # the last system solved, for the condition number
+            # The last system solved, for the condition number and the push on the ranges.
+            new.rows, new.weights, new.excess = A, w, excess
             cur = new
             if done or np.max(np.abs(step) / self.sigma) < 1e-4:
                 break
@@ -1453,9 +1475,12 @@ class Tracker:
             r = self._initial_translation(d, samples, images, cameras, basis)
         decay = np.where(self.params.angular | o.decay_translation, o.prior_decay, 1.0)
         floor_h, floor_J = self._floor_rows(d, basis)
+        vel_lo, vel_hi = np.full(k, -np.inf), np.full(k, np.inf)
+        vel_lo[self._limited] = self._limited_range[:, 0] - q_t[self._limited_adr]
+        vel_hi[self._limited] = self._limited_range[:, 1] - q_t[self._limited_adr]
         prob = _Problem(q_t, basis, r, decay * r, levels, cam1, (o.lam / self.sigma) ** 2,
                         L, b, c, q_dof, floor_h, floor_J,
-                        (o.floor / FLOOR_SIGMA) ** 2)  # fmt: skip
+                        (o.floor / FLOOR_SIGMA) ** 2, vel_lo, vel_hi)  # fmt: skip
         proximal = o.proximal_first == "always" or (
             o.proximal_first == "auto" and prediction is None
         )
@@ -1505,6 +1530,10 @@ class Tracker:
         # the tracking is off.
         unseen = hidden[self.model.model.jnt_bodyid] > PUSH_HIDDEN
         pushed = self.model.range_excess(q_next, skip=unseen) > o.range_slack
+        if cur.excess is not None:  # how far the rows would take a joint past its range
+            pushed |= (
+                float(np.max(cur.excess[hidden_p <= PUSH_HIDDEN], initial=0.0)) > o.range_slack
+            )
         clipped = self.model.clip_to_range(q_next)
         if clipped:  # the velocity that was really applied
             dq = np.empty(self.model.nv)

@@ -317,6 +317,56 @@ def test_prior_pulls_unsupported_parameters_to_the_prediction():
     assert s[1] == pytest.approx(-0.3)
 
 
+def test_the_bounded_step_holds_a_joint_at_its_limit_and_the_rest_make_up():
+    """Where the unbounded step takes a parameter past its bound, the bounded step holds it
+    there and solves the others again: the best step within the bounds, better than
+    clipping the unbounded one."""
+    from mjtrack.solve import bounded_step, solve_step
+
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(40, 3))
+    A[:, 1] += 0.8 * A[:, 0]  # coupled parameters, so the others must make up
+    rho = -A @ np.array([0.5, -0.2, 0.1]) + rng.normal(0, 0.01, 40)
+    H, g, w = np.diag([0.1, 0.1, 0.1]), np.zeros(3), np.ones(40)
+    lo, hi = np.full(3, -np.inf), np.array([0.3, np.inf, np.inf])
+
+    def cost(s):
+        return float(np.sum(w * (A @ s + rho) ** 2) + s @ H @ s + 2 * g @ s)
+
+    free = solve_step(A, rho, w, H, g)
+    assert free[0] > 0.45  # the unbounded step passes the bound
+    s, excess = bounded_step(A, rho, w, H, g, lo, hi)
+    assert s[0] == pytest.approx(0.3) and excess[0] == pytest.approx(free[0] - 0.3)
+    assert np.all(excess[1:] == 0)
+    # The others solved with the first held at its bound: the box's optimum here.
+    rest = solve_step(A[:, 1:], rho + 0.3 * A[:, 0], w, H[1:, 1:], g[1:] + 0.3 * H[1:, 0])
+    np.testing.assert_allclose(s[1:], rest, atol=1e-9)
+    clipped = np.minimum(free, hi)
+    assert cost(s) < cost(clipped) - 1e-3
+    for trial in rng.uniform(-0.2, 0.2, (200, 3)):  # no step within the bounds does better
+        assert cost(np.minimum(s + trial, hi)) >= cost(s) - 1e-9
+    # Within the bounds it is the unbounded step.
+    s, excess = bounded_step(A, rho, w, H, g, lo, np.full(3, np.inf))
+    np.testing.assert_allclose(s, free) and not excess.any()
+
+
+def test_a_joint_asked_past_its_range_stays_in_it_and_degrades_the_frame(body_model, scene):
+    """The second frame shows a knee bent the wrong way (past its range, as a swapped
+    keypoint or a wrong leg would ask): the estimate keeps the knee at its limit, and the
+    frame is degraded, since the rows push well past the range."""
+    render, cam = scene
+    pset = resolve(body_model, "walk", side="right")
+    q0 = body_model.qpos_from_named({"root_z": 0.9, "right_hip_flex": 20, "right_knee": 8},
+                                    degrees=True)  # fmt: skip
+    knee = body_model.model.jnt_qposadr[body_model.joint_id("right_knee")]
+    q1 = q0.copy()
+    q1[knee] = math.radians(-14)  # (rendered as it is: the renderer has no ranges)
+    q_est, _, log = Tracker(body_model, pset).step(0, q0, (render(q0), render(q1)), (cam, cam),
+                                                    None, keys=(0, 1))  # fmt: skip
+    assert q_est[knee] == pytest.approx(0.0, abs=1e-6) and not body_model.out_of_range(q_est)
+    assert log.status == "degraded", log
+
+
 def test_photometric_residual_absorbs_gain_and_offset_per_part():
     from mjtrack.tracker import _photometric_residual
 
