@@ -46,6 +46,11 @@ ANCHOR_SQUEEZE = 0.0
 #: one, so the search runs often and in vain (the shared walk: 40 searches, 2 taken, IoU
 #: 0.813 -> 0.812, 20% slower), and the silhouette rows tie the legs to the person there.
 FIND_LIMBS = False
+#: How init's settings keep the joints in their ranges (TrackOptions.ranges): each step solved
+#: within them. The shared walk: mean IoU 0.814 -> 0.820 (min 0.692 -> 0.724), degraded
+#: frames 43 -> 7, since a shoulder or elbow held at its limit no longer leaves the rest
+#: fitted to a pose it cannot take; the run: 0.754 either way.
+RANGES = "bound"
 
 #: The person's height in pixels that init has the frames tracked at (``[track] work_size``):
 #: the silhouette is only as exact as its pixels. On the shared 720p walk (the person 400 px
@@ -189,7 +194,7 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
         "body": {"model": "bundled", "height": float(height), "size": dims},
         "track": {"params": "full", "start": int(frame), "direction": "both", "silhouette": 1.0,
                   "refine": REFINE, "heading": HEADING, "anchor_squeeze": ANCHOR_SQUEEZE,
-                  "find_limbs": FIND_LIMBS,
+                  "find_limbs": FIND_LIMBS, "ranges": RANGES,
                   "work_size": work_size(W, H, bottom - top)},
         "pose": {k: round(v, 3) for k, v in model.named(q, degrees=True).items()},
     }  # fmt: skip

@@ -56,10 +56,18 @@ class TrackOptions:
         A residual this many times its running level counts as a jump.
     residual_floor : float
         The running level is at least this, grey levels (a still scene has zero residual).
+    ranges : str
+        How a step keeps the joints in their ranges: "clip" (the step is solved without them
+        and the pose clipped to them afterwards) or "bound" (the step is solved within them,
+        :func:`mjtrack.solve.bounded_step`: a joint held at its limit, the others make up for
+        it). ``mjtrack init`` writes "bound" for real video, where the silhouette and
+        keypoint rows tie the others to the person; on frame-to-frame rows alone the others'
+        making up for a leg on the wrong part of the image carried the root away (the
+        synthetic stairs, `full`: 26 -> 265 mm on one seed of four at 320x240).
     range_slack : float
         A frame is degraded when the rows push a joint more than this (rad or m) past its
-        range: the unbounded step would take it there (the step is kept within the ranges
-        either way).
+        range: its step would take it there (with ``ranges = "bound"``, the step solved
+        without that joint's bound).
     degraded_support, lost_support, lost_frames : float, float, int
         A frame whose support (FrameLog.support) is below ``degraded_support`` is degraded;
         below ``lost_support`` for ``lost_frames`` frames in a row, tracking is lost.
@@ -198,6 +206,7 @@ class TrackOptions:
     proximal_first: str = "auto"
     jump: float = 2.5
     residual_floor: float = 2.0
+    ranges: str = "clip"
     range_slack: float = 0.1
     degraded_support: float = 0.5
     lost_support: float = 0.3

@@ -124,6 +124,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "proximal_first": _choice("auto", "always", "never"),
         "jump": _number(1, 1e6),
         "residual_floor": _number(0, 255),
+        "ranges": _choice("clip", "bound"),
         "range_slack": _number(0, 10),
         "degraded_support": _number(0, 1),
         "lost_support": _number(0, 1),

@@ -7,9 +7,9 @@ Each frame pair (t, t+1) goes through named stages:
 3. image: both images smoothed at scales tied to the limbs' width in pixels, coarse to fine;
 4. solve: at each scale, iterate: move the points by the current estimate, sample frame t+1
    there (the brightness difference e, 5.2), build the rows G J at the moved points, weight
-   them (equalised and robust), solve the regularised normal equations for a step within the
-   joint ranges (:func:`mjtrack.solve.bounded_step`); stop when the sum of squared
-   differences stops decreasing (5.3);
+   them (equalised and robust), solve the regularised normal equations for a step (within
+   the joint ranges with ``ranges = "bound"``); stop when the sum of squared differences stops
+   decreasing (5.3);
 5. integrate: ``mj_integratePos`` by the estimate, joint ranges respected.
 
 The points keep their place on their bodies while moving, so the Jacobians are re-evaluated at
@@ -44,6 +44,7 @@ from .solve import (
     equalising_weights,
     huber_weights,
     robust_scale,
+    solve_step,
 )
 
 #: Trunk anchors are judged by their foreshortening once the root has turned by more than this
@@ -1062,10 +1063,13 @@ class Tracker:
                                 cur.grad, lv.groups)  # fmt: skip
             cur.rows, cur.weights = A, w
             _, H, g = p.prior(cur.vel)
-            # The step within the joints' ranges (the limited joints' bounds on it).
-            lo = -np.inf if p.vel_lo is None else p.vel_lo - cur.vel
-            hi = np.inf if p.vel_hi is None else p.vel_hi - cur.vel
-            step, excess = bounded_step(A, cur.rho, w, H * cur.wsum, g * cur.wsum, lo, hi, free)
+            if o.ranges == "bound" and p.vel_lo is not None:  # within the joints' ranges
+                lo, hi = p.vel_lo - cur.vel, p.vel_hi - cur.vel
+                step, excess = bounded_step(A, cur.rho, w, H * cur.wsum, g * cur.wsum, lo, hi,
+                                            free)  # fmt: skip
+            else:
+                step = solve_step(A, cur.rho, w, H * cur.wsum, g * cur.wsum, free)
+                excess = None
             cur.excess = excess
             iters += 1
             new = self._evaluate(p, level, cur.vel + step, cur.scale)
@@ -1530,7 +1534,7 @@ class Tracker:
         # the tracking is off.
         unseen = hidden[self.model.model.jnt_bodyid] > PUSH_HIDDEN
         pushed = self.model.range_excess(q_next, skip=unseen) > o.range_slack
-        if cur.excess is not None:  # how far the rows would take a joint past its range
+        if cur.excess is not None:  # (bounded steps: how far the rows push past a range)
             pushed |= (
                 float(np.max(cur.excess[hidden_p <= PUSH_HIDDEN], initial=0.0)) > o.range_slack
             )

@@ -350,10 +350,13 @@ def test_the_bounded_step_holds_a_joint_at_its_limit_and_the_rest_make_up():
     np.testing.assert_allclose(s, free) and not excess.any()
 
 
-def test_a_joint_asked_past_its_range_stays_in_it_and_degrades_the_frame(body_model, scene):
+@pytest.mark.parametrize("ranges", ["clip", "bound"])
+def test_a_joint_asked_past_its_range_stays_in_it_and_degrades_the_frame(body_model, scene,
+                                                                         ranges):  # fmt: skip
     """The second frame shows a knee bent the wrong way (past its range, as a swapped
     keypoint or a wrong leg would ask): the estimate keeps the knee at its limit, and the
-    frame is degraded, since the rows push well past the range."""
+    frame is degraded, since the rows push well past the range (with bounded steps too,
+    where the pose never leaves the range)."""
     render, cam = scene
     pset = resolve(body_model, "walk", side="right")
     q0 = body_model.qpos_from_named({"root_z": 0.9, "right_hip_flex": 20, "right_knee": 8},
@@ -361,8 +364,8 @@ def test_a_joint_asked_past_its_range_stays_in_it_and_degrades_the_frame(body_mo
     knee = body_model.model.jnt_qposadr[body_model.joint_id("right_knee")]
     q1 = q0.copy()
     q1[knee] = math.radians(-14)  # (rendered as it is: the renderer has no ranges)
-    q_est, _, log = Tracker(body_model, pset).step(0, q0, (render(q0), render(q1)), (cam, cam),
-                                                    None, keys=(0, 1))  # fmt: skip
+    tracker = Tracker(body_model, pset, options=TrackOptions(ranges=ranges))
+    q_est, _, log = tracker.step(0, q0, (render(q0), render(q1)), (cam, cam), None, keys=(0, 1))
     assert q_est[knee] == pytest.approx(0.0, abs=1e-6) and not body_model.out_of_range(q_est)
     assert log.status == "degraded", log
 
