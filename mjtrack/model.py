@@ -178,22 +178,23 @@ class BodyModel:
         return out
 
     @functools.cached_property
-    def _ranges(self):
-        """(joint ids, qpos addresses, lows, highs) of the limited hinge and slide joints."""
+    def limits(self):
+        """(joint ids, qpos addresses, lows, highs) of the limited hinge and slide joints: (n,)
+        each (rad or m)."""
         m = self.model
         j = np.flatnonzero(m.jnt_limited.astype(bool) & np.isin(m.jnt_type, (SLIDE, HINGE)))
         return j, m.jnt_qposadr[j], m.jnt_range[j, 0], m.jnt_range[j, 1]
 
     def out_of_range(self, qpos: np.ndarray, *, tol: float = 1e-9) -> list[str]:
         """Names of limited joints whose value in ``qpos`` lies outside their range."""
-        j, adr, lo, hi = self._ranges
+        j, adr, lo, hi = self.limits
         v = np.asarray(qpos)[adr]
         return [self.joint_names[i] for i in j[(v < lo - tol) | (v > hi + tol)]]
 
     def range_excess(self, qpos: np.ndarray, *, skip: np.ndarray | None = None) -> float:
         """How far (rad or m) ``qpos`` goes past its limited hinge and slide joints' ranges at
         most; 0 inside them. ``skip``: (njnt,) bool, joints not counted."""
-        j, adr, lo, hi = self._ranges
+        j, adr, lo, hi = self.limits
         v = np.asarray(qpos)[adr]
         over = np.maximum(lo - v, v - hi)
         if skip is not None:
@@ -202,7 +203,7 @@ class BodyModel:
 
     def clip_to_range(self, qpos: np.ndarray) -> bool:
         """Clip limited hinge and slide joints of ``qpos`` in place; True if any was clipped."""
-        _, adr, lo, hi = self._ranges
+        _, adr, lo, hi = self.limits
         v = qpos[adr]
         hit = bool(np.any((v < lo) | (v > hi)))
         if hit:

@@ -225,7 +225,7 @@ class _Problem:
     floor_J: np.ndarray | None = None
     floor_c: float = 0.0
     # Bounds (k,) on the parameter velocity that keep the limited joints in their ranges
-    # (None: unbounded).
+    # (None: unbounded, the pose clipped after the step; TrackOptions.ranges).
     vel_lo: np.ndarray | None = None
     vel_hi: np.ndarray | None = None
 
@@ -337,16 +337,14 @@ class Tracker:
         self._param_body = np.array(
             [int(m.dof_bodyid[dof]) if dof >= 0 else pelvis for dof in params._dofs], int
         )
-        # The parameters that are limited hinges and slides: their indices, qpos addresses
-        # and ranges (the bounds of the solve's step).
-        jnt = np.array([m.dof_jntid[dof] if dof >= 0 else 0 for dof in params._dofs], int)
-        limited = (np.array(params._dofs) >= 0) & m.jnt_limited[jnt].astype(bool)
-        limited &= np.isin(
-            m.jnt_type[jnt], (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
-        )
-        self._limited = np.flatnonzero(limited)
-        self._limited_adr = m.jnt_qposadr[jnt[limited]]
-        self._limited_range = m.jnt_range[jnt[limited]]
+        # The parameters that are limited joints (BodyModel.limits): their indices, qpos
+        # addresses and ranges, the bounds of a bounded step.
+        jnt, adr, lo, hi = model.limits
+        at = {int(m.jnt_dofadr[j]): n for n, j in enumerate(jnt)}
+        which = [(i, at[dof]) for i, dof in enumerate(params._dofs) if dof in at]
+        self._limited = np.array([i for i, _ in which], int)
+        rows = [n for _, n in which]
+        self._limited_adr, self._limited_lo, self._limited_hi = adr[rows], lo[rows], hi[rows]
         # The links re-acquired when they come back into view: knees and elbows (a foot shows
         # too few points to judge by).
         self._reacquirable = np.array([n.endswith(("knee", "elbow")) for n in params.names])
@@ -1063,7 +1061,7 @@ class Tracker:
                                 cur.grad, lv.groups)  # fmt: skip
             cur.rows, cur.weights = A, w
             _, H, g = p.prior(cur.vel)
-            if o.ranges == "bound" and p.vel_lo is not None:  # within the joints' ranges
+            if p.vel_lo is not None:  # within the joints' ranges (ranges = "bound")
                 lo, hi = p.vel_lo - cur.vel, p.vel_hi - cur.vel
                 step, excess = bounded_step(A, cur.rho, w, H * cur.wsum, g * cur.wsum, lo, hi,
                                             free)  # fmt: skip
@@ -1479,9 +1477,11 @@ class Tracker:
             r = self._initial_translation(d, samples, images, cameras, basis)
         decay = np.where(self.params.angular | o.decay_translation, o.prior_decay, 1.0)
         floor_h, floor_J = self._floor_rows(d, basis)
-        vel_lo, vel_hi = np.full(k, -np.inf), np.full(k, np.inf)
-        vel_lo[self._limited] = self._limited_range[:, 0] - q_t[self._limited_adr]
-        vel_hi[self._limited] = self._limited_range[:, 1] - q_t[self._limited_adr]
+        vel_lo = vel_hi = None
+        if o.ranges == "bound":  # the velocities that keep the limited joints in range
+            vel_lo, vel_hi = np.full(k, -np.inf), np.full(k, np.inf)
+            vel_lo[self._limited] = self._limited_lo - q_t[self._limited_adr]
+            vel_hi[self._limited] = self._limited_hi - q_t[self._limited_adr]
         prob = _Problem(q_t, basis, r, decay * r, levels, cam1, (o.lam / self.sigma) ** 2,
                         L, b, c, q_dof, floor_h, floor_J,
                         (o.floor / FLOOR_SIGMA) ** 2, vel_lo, vel_hi)  # fmt: skip
