@@ -130,9 +130,7 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
         keypoints = ("mediapipe" if have else "none") if keypoints == "auto" else keypoints
     detector = None
     if foreground == "person" or keypoints == "mediapipe":
-        detector = person.PersonMasks(source.read, source.indices,
-                                      cache=folder / person.CACHE_FILE,
-                                      key=source.fingerprint())  # fmt: skip
+        detector = person.PersonMasks.beside(source, folder)
     if foreground == "person":
         segmenter = detector
     else:

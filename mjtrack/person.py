@@ -40,6 +40,8 @@ LANDMARKS = {"left_shoulder": 11, "right_shoulder": 12, "left_elbow": 13, "right
              "left_wrist": 15, "right_wrist": 16, "left_hip": 23, "right_hip": 24,
              "left_knee": 25, "right_knee": 26, "left_ankle": 27, "right_ankle": 28,
              "left_heel": 29, "right_heel": 30, "left_toe": 31, "right_toe": 32}  # fmt: skip
+#: How many landmarks MediaPipe Pose gives.
+NLANDMARKS = 33
 #: The file (beside the frames) that keeps a sequence's masks and keypoints between commands.
 CACHE_FILE = "person_masks.npz"
 #: What to install for the segmenter (the newest MediaPipe whose package carries its pose
@@ -100,6 +102,13 @@ class PersonMasks:
         self._points: dict[int, np.ndarray] = {}  # frame -> (33, 3): u, v (px), visibility
         self._shape: tuple[int, int] | None = None
 
+    @classmethod
+    def beside(cls, source, folder: str | Path) -> PersonMasks:
+        """The masks of a :class:`mjtrack.frames.FrameSource`'s frames, kept in ``folder``'s
+        CACHE_FILE under the frames' fingerprint."""
+        return cls(source.read, source.indices, cache=Path(folder) / CACHE_FILE,
+                   key=source.fingerprint())  # fmt: skip
+
     def __call__(self, frame: int) -> np.ndarray:
         bits = self._frame_bits(frame)
         h, w = self._shape
@@ -142,7 +151,7 @@ class PersonMasks:
                 bits, points, shape = z["bits"], z["points"], tuple(int(v) for v in z["shape"])
         except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile):
             return False  # unreadable: made again (and written over)
-        if bits.shape[0] != len(self._frames) or points.shape != (len(self._frames), 33, 3):
+        if bits.shape[0] != len(self._frames) or points.shape != (len(self._frames), NLANDMARKS, 3):
             return False
         self._shape = shape
         self._bits = dict(zip(self._frames, bits, strict=True))
@@ -153,7 +162,7 @@ class PersonMasks:
     def _save_cache(self) -> None:
         if self._cache is None:
             return
-        points = np.full((len(self._frames), 33, 3), np.nan)
+        points = np.full((len(self._frames), NLANDMARKS, 3), np.nan)
         for i, f in enumerate(self._frames):
             if f in self._points:
                 points[i] = self._points[f]

@@ -262,12 +262,10 @@ class Sequence:
 
     def _segmenter(self):
         """MediaPipe's masks and keypoints of the frames (made on first use)."""
-        from .person import CACHE_FILE, PersonMasks
+        from .person import PersonMasks
 
         if self._person is None:
-            self._person = PersonMasks(self.source.read, self.frames,
-                                       cache=self.folder / CACHE_FILE,
-                                       key=self.source.fingerprint())  # fmt: skip
+            self._person = PersonMasks.beside(self.source, self.folder)
         return self._person
 
     def _person_masks(self, size: tuple[int, int]):
