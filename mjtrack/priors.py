@@ -39,10 +39,10 @@ WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle"
 SWINGING = ("_hip_flex", "_shoulder_flex", "_elbow")
 #: ... for this long from the start of a run, s.
 ANTI_PHASE_TIME = 2.0
-#: Joints (by name ending) whose half-period mirror keeps the start pose's difference between
-#: the sides (far(t) = near(t - P/2) + far(0) - near(P/2)): a side view hardly sees them, so
-#: the near side's values are mostly its prior's, and real people hold them unequally (one
-#: foot turned out, one arm held away).
+#: Joints (by name ending) whose mirror keeps the start pose's difference between the sides
+#: (half-period: far(t) = near(t - P/2) + far(0) - near(P/2); copy: far(t) = near(t) + far(0)
+#: - near(0)): a side view hardly sees them, so the near side's values are mostly its prior's,
+#: and real people hold them unequally (one foot turned out, one arm held away).
 MIRROR_OFFSET = ("_twist", "_abduct", "_bend")
 #: The travel direction of the heading prior is the root's over this many seconds.
 TRAVEL_TIME = 0.5
@@ -163,6 +163,8 @@ class PosePriors:
                 if mode == "copy":  # both sides alike: far minus near toward zero
                     row[self._qadr_dof[near_qadr]] = -1.0
                     target = 0.0
+                    if i in self._offset_pairs:  # ... or toward the start pose's difference
+                        target = float(hist[0, self._dof_qadr[far_dof]] - hist[0, near_qadr])
                 elif mode == "anti-phase":  # no period yet: far plus near as in the start
                     row[self._qadr_dof[near_qadr]] = 1.0
                     target = float(hist[0, self._dof_qadr[far_dof]] + hist[0, near_qadr])

@@ -143,3 +143,30 @@ def test_a_walkers_far_twist_mirrors_the_near_one_with_the_start_poses_asymmetry
     assert target["left_hip_flex"] == pytest.approx(0.4 * np.sin(half), abs=0.01)
     # left(0) - right(P/2) = 0.3 - 0.1 cos(pi) = 0.4
     assert target["left_hip_twist"] == pytest.approx(0.1 * np.cos(half) + 0.4, abs=0.01)
+
+
+def test_a_body_in_place_copies_its_near_side_with_the_start_poses_asymmetry(body_model):
+    # Standing in place (a squat): the far flexion copies the near one (far - near -> 0); the
+    # twist and abduction, which a side view hardly sees, keep the start frame's difference
+    # (a squatter's arms held out, one turned in), rather than meet halfway.
+    priors, _ = _full_priors(body_model)
+    start = {"root_z": 0.9, "left_shoulder_twist": -1.0, "left_shoulder_abduct": 0.3,
+             "right_shoulder_twist": 0.0, "right_shoulder_abduct": 0.05}  # fmt: skip
+    history = []
+    for f in range(40):
+        q = body_model.qpos_from_named({**start, "right_knee": 0.03 * f, "left_knee": 0.02 * f})
+        history.append(q)
+    hidden = np.ones(body_model.model.nbody)
+    L, b, _, _, (mode, _) = priors.rows(history, None, history[-1], hidden)
+    assert mode == "copy"
+    mirror = {}  # far dof -> (the near dof, the target of far - near)
+    for row, t in zip(L, b, strict=True):
+        near = np.flatnonzero(row == -1.0)
+        if len(near):
+            mirror[body_model.dof_names[int(np.flatnonzero(row == 1.0)[0])]] = (
+                body_model.dof_names[int(near[0])],
+                t,
+            )
+    assert mirror["left_knee"] == ("right_knee", 0.0)
+    assert mirror["left_shoulder_twist"] == ("right_shoulder_twist", pytest.approx(-1.0))
+    assert mirror["left_shoulder_abduct"] == ("right_shoulder_abduct", pytest.approx(0.25))
