@@ -51,12 +51,6 @@ FIND_LIMBS = False
 #: frames 43 -> 7, since a shoulder or elbow held at its limit no longer leaves the rest
 #: fitted to a pose it cannot take; the run: 0.754 either way.
 RANGES = "bound"
-#: The ankles' prior that init writes for real video (TrackOptions.ankle_sigma): the tighter
-#: 0.6 rad of before, where the default is 1.0 (it lets a synthetic jumper's feet point down).
-#: With 1.0 the shared run's mean IoU fell 0.754 -> 0.742 (min 0.679 -> 0.666) and the
-#: walk's 0.820 -> 0.819 (min 0.724 -> 0.712, degraded frames 7 -> 9): the detector's heel
-#: and toe keypoints are a few pixels off, and a looser ankle follows them.
-ANKLE_SIGMA = 0.6
 
 #: The person's height in pixels that init has the frames tracked at (``[track] work_size``):
 #: the silhouette is only as exact as its pixels. On the shared 720p walk (the person 400 px
@@ -198,7 +192,7 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
         "body": {"model": "bundled", "height": float(height), "size": dims},
         "track": {"params": "full", "start": int(frame), "direction": "both", "silhouette": 1.0,
                   "refine": REFINE, "heading": HEADING, "anchor_squeeze": ANCHOR_SQUEEZE,
-                  "find_limbs": FIND_LIMBS, "ranges": RANGES, "ankle_sigma": ANKLE_SIGMA,
+                  "find_limbs": FIND_LIMBS, "ranges": RANGES,
                   "work_size": work_size(W, H, bottom - top)},
         "pose": {k: round(v, 3) for k, v in model.named(q, degrees=True).items()},
     }  # fmt: skip

@@ -81,10 +81,7 @@ class TrackOptions:
     pose_prior, pose_sigma, ankle_sigma : float
         A prior toward the start (or neutral) pose on the rotations a side view sees least
         (abduction, twist, lateral bend, root pitch and roll, and the ankles): lambda in grey
-        levels and sigma in rad (ankle_sigma for the ankles: a jumper's feet point 25
-        degrees down in flight, which 0.6 held near the start's; over 25 synthetic runs,
-        full profile, mean MPJPE 26.1 mm with 0.6, 22.1 with 1.0; on 13 of them 0.8 and
-        1.5 gave 25.4 and 21.9 against 20.4).
+        levels and sigma in rad (ankle_sigma for the ankles).
     pose_centre : str
         Where that prior pulls: "start" (the start frame's values: what the camera does not
         see keeps its aligned pose; real motion holds a twisted hip or an abducted arm) or
@@ -220,7 +217,7 @@ class TrackOptions:
     pose_prior: float = 2.0
     pose_sigma: float = 0.3
     pose_centre: str = "start"
-    ankle_sigma: float = 1.0
+    ankle_sigma: float = 0.6
     symmetry: float = 2.0
     mirror: str = "auto"
     hold_hidden: bool = False

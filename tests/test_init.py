@@ -41,7 +41,6 @@ def test_init_finds_the_person_and_fits_the_start_pose(tmp_path, capsys):
     assert s["track"]["anchor_squeeze"] == 0  # every start-frame anchor holds a real yaw
     assert s["track"]["find_limbs"] is False  # a real print shows less steadily
     assert s["track"]["ranges"] == "bound"  # steps within the joint ranges
-    assert s["track"]["ankle_sigma"] == 0.6  # the tighter ankle prior for real video
     assert s["track"]["work_size"] == 0  # a small person is tracked at the frames' own size
     assert list((seq).glob("init_*.png"))
     # The settings it wrote are a valid sequence to track.
