@@ -160,14 +160,14 @@ class PosePriors:
                     continue
                 row = np.zeros(nv)
                 row[far_dof] = 1.0
-                if mode == "copy":  # both sides alike: far minus near toward zero
+                far0 = float(hist[0, self._dof_qadr[far_dof]])  # the start pose's far value
+                if mode == "copy":  # both sides alike: far minus near toward zero, or toward
+                    # the start pose's difference (see MIRROR_OFFSET)
                     row[self._qadr_dof[near_qadr]] = -1.0
-                    target = 0.0
-                    if i in self._offset_pairs:  # ... or toward the start pose's difference
-                        target = float(hist[0, self._dof_qadr[far_dof]] - hist[0, near_qadr])
+                    target = far0 - float(hist[0, near_qadr]) if i in self._offset_pairs else 0.0
                 elif mode == "anti-phase":  # no period yet: far plus near as in the start
                     row[self._qadr_dof[near_qadr]] = 1.0
-                    target = float(hist[0, self._dof_qadr[far_dof]] + hist[0, near_qadr])
+                    target = far0 + float(hist[0, near_qadr])
                 elif len(hist) >= period / 2 or gait is None:
                     # the near side's value half a period before frame t+1
                     target = float(shifted(hist[:, near_qadr], len(hist) - period / 2))
@@ -177,7 +177,6 @@ class PosePriors:
                     # plus far(0) - near(P/2): the start pose's asymmetry (see MIRROR_OFFSET)
                     near = gait[1] if gait is not None else hist
                     if len(near) > period / 2:
-                        far0 = float(hist[0, self._dof_qadr[far_dof]])
                         target += far0 - float(shifted(near[:, near_qadr], period / 2))
                 L_extra.append(row)
                 b.append(target)
