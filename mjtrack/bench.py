@@ -141,7 +141,9 @@ def _sequence(work: Path, name: str, size: tuple[int, int], frames: int, **kw) -
     return seq
 
 
-def procedural_suite(work: Path, sizes, profiles, frames: int, log=print, seeds=(0,)):
+def procedural_suite(work: Path, sizes, profiles, frames: int, log=print, seeds=(0,),
+                     options=None):  # fmt: skip
+    """The procedural motions' table; ``options``: [track] settings for every run."""
     rows = []
     for motion in MOTIONS:
         for size in sizes:
@@ -150,28 +152,31 @@ def procedural_suite(work: Path, sizes, profiles, frames: int, log=print, seeds=
                 params = (
                     Sequence(seqs[0]).track_settings["params"] if profile == "paper" else profile
                 )
-                m = measure_seeds(seqs, params)
+                m = measure_seeds(seqs, params, options=options)
                 rows.append(_row(motion, f"{size[0]}x{size[1]}", params, m))
                 log(f"# {motion} {size[0]}x{size[1]} {params}: {m['wall']:.1f} s a seed")
     return _columns(["motion", "size", "profile"], seeds), rows
 
 
-def mocap_suite(work: Path, clips, sizes, frames: int, log=print, seeds=(0,)):
+def mocap_suite(work: Path, clips, sizes, frames: int, log=print, seeds=(0,), options=None):
+    """The clips' table and the paper's comparisons; ``options``: [track] settings for every
+    run (a comparison's own settings on top)."""
     rows, comparisons = [], []
     for clip, skeleton in clips:
         for size in sizes:
             for condition, kw in CONDITIONS.items():
                 seqs = [_sequence(work, clip.stem, size, frames, mocap=clip, skeleton=skeleton,
                                   seed=s, **kw) for s in seeds]  # fmt: skip
-                m = measure_seeds(seqs, "full")
+                m = measure_seeds(seqs, "full", options=options)
                 rows.append(_row(clip.stem, f"{size[0]}x{size[1]}", condition, m))
                 log(f"# {clip.stem} {size[0]}x{size[1]} {condition}: {m['wall']:.1f} s a seed")
         seqs = [_sequence(work, clip.stem, sizes[0], frames, mocap=clip, skeleton=skeleton, seed=s)
                 for s in seeds]  # fmt: skip
         last = len(Sequence(seqs[0]).frames) - 1
-        for name, (options, direction) in COMPARISONS.items():
+        for name, (variant, direction) in COMPARISONS.items():
             start = last if direction == "backward" else None
-            m = measure_seeds(seqs, "full", options=options, direction=direction, start=start)
+            m = measure_seeds(seqs, "full", options={**(options or {}), **variant},
+                              direction=direction, start=start)  # fmt: skip
             comparisons.append(_row(clip.stem, f"{sizes[0][0]}x{sizes[0][1]}", name, m))
             log(f"# {clip.stem} {name}: {m['wall']:.1f} s a seed")
     return (

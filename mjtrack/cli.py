@@ -156,6 +156,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--seeds", type=_seeds, default=(0,),
                    help="comma-separated seeds: each row is the mean over them (default 0)")  # fmt: skip
     b.add_argument("--work", type=Path, default=Path("mjtrack-bench"), help="sequence cache")
+    b.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a [track] setting in every run, e.g. --set ankle_sigma=1.0")  # fmt: skip
     b.add_argument("--markdown", type=Path, default=None)
     b.add_argument("--csv", type=Path, default=None)
     quiet(b)
@@ -424,15 +426,19 @@ def _plot(args) -> int:
 
 def _bench(args) -> int:
     from . import bench
+    from .settings import parse_override
 
+    overrides = dict(parse_override(s) for s in args.set)
+    setting = f" (--set {' '.join(args.set)})" if args.set else ""  # said in each table's title
     sizes = [_size(t) for t in args.sizes.split(",")]
     log = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
     args.work.mkdir(parents=True, exist_ok=True)
     tables = []
     if args.suite in ("procedural", "all"):
         cols, rows = bench.procedural_suite(args.work, sizes, args.profiles.split(","),
-                                            args.frames or 300, log=log, seeds=args.seeds)  # fmt: skip
-        tables.append(("procedural motions", cols, rows))
+                                            args.frames or 300, log=log, seeds=args.seeds,
+                                            options=overrides)  # fmt: skip
+        tables.append(("procedural motions" + setting, cols, rows))
     if args.suite in ("mocap", "all"):
         clips = bench.clips_in(args.clips) if args.clips else bench.default_clips()
         if not clips:
@@ -443,10 +449,11 @@ def _bench(args) -> int:
             log("# no motion capture clips (../shared/data/mocap is absent): procedural only")
         else:
             cols, rows, ccols, crows = bench.mocap_suite(
-                args.work, clips, sizes, args.frames or 0, log=log, seeds=args.seeds
-            )
-            tables.append(("motion capture clips, full profile", cols, rows))
-            tables.append(("the paper's comparisons (clean, full profile)", ccols, crows))
+                args.work, clips, sizes, args.frames or 0, log=log, seeds=args.seeds,
+                options=overrides)  # fmt: skip
+            tables.append(("motion capture clips, full profile" + setting, cols, rows))
+            tables.append(("the paper's comparisons (clean, full profile)" + setting, ccols,
+                           crows))  # fmt: skip
     print(bench.write_tables(tables, args.markdown, args.csv))
     return 0
 

@@ -159,6 +159,54 @@ def test_bench_over_several_seeds_gives_their_means(tmp_path, capsys):
     assert (tmp_path / "work" / "walk_96x72_4_seed1").is_dir()
 
 
+def test_bench_set_overrides_a_setting_in_every_run(tmp_path, capsys, monkeypatch):
+    # --set reaches every run of the suite, and each table's title says so.
+    from mjtrack import bench
+
+    seen = []
+    real = bench.run_sequence
+
+    def recording(seq, **kw):
+        seen.append(dict(kw["options"]))
+        return real(seq, **kw)
+
+    monkeypatch.setattr(bench, "run_sequence", recording)
+    status, out, _ = run_cli(
+        capsys, "bench", "--suite", "procedural", "--sizes", "96x72", "--profiles", "walk",
+        "--frames", "4", "--work", tmp_path / "work", "--set", "iterations=3", "-q",
+    )  # fmt: skip
+    assert status == 0
+    assert seen == [{"iterations": 3}] * 4  # the four motions
+    assert "### procedural motions (--set iterations=3)" in out
+    # An unknown key is an error naming the valid ones, before anything runs.
+    status, _, err = run_cli(capsys, "bench", "--suite", "procedural", "--set", "iteratoins=3")
+    assert status == 2 and "iteratoins" in err and "iterations" in err
+    assert "Traceback" not in err and len(seen) == 4
+
+
+def test_bench_set_lies_under_each_comparisons_own_settings(tmp_path, monkeypatch, synth_seq):
+    # The paper's comparisons keep their variant (no prediction, ...) on top of --set.
+    from mjtrack import bench
+
+    seq = synth_seq("walk", frames=4, size=(96, 72))
+    monkeypatch.setattr(bench, "_sequence", lambda *a, **kw: seq)
+    calls = []
+
+    def measured(seqs, params, **kw):
+        calls.append(kw)
+        return {"joint": 1.0, "mpjpe": 1.0, "root": 1.0, "past": 0, "fps": 1.0, "wall": 0.0,
+                "params": 27, "frames": 4, "stages": [0.0] * 4, "mpjpe_seeds": [1.0]}  # fmt: skip
+
+    monkeypatch.setattr(bench, "measure_seeds", measured)
+    bench.mocap_suite(tmp_path, [(tmp_path / "clip.bvh", None)], [(96, 72)], 0, log=lambda m: None,
+                      options={"lam": 0.2, "predict": True})  # fmt: skip
+    conditions = calls[: len(bench.CONDITIONS)]
+    assert all(c["options"] == {"lam": 0.2, "predict": True} for c in conditions)
+    variants = {c["options"].get("predict"): c["options"] for c in calls[len(conditions) :]}
+    assert variants[False] == {"lam": 0.2, "predict": False}  # "no prediction (5.2)"
+    assert all(c["options"]["lam"] == 0.2 for c in calls)
+
+
 def test_bench_cells_without_a_figure_say_so():
     from mjtrack.bench import _fmt
 
