@@ -429,7 +429,8 @@ def _bench(args) -> int:
     from .settings import parse_override
 
     overrides = dict(parse_override(s) for s in args.set)
-    setting = f" (--set {' '.join(args.set)})" if args.set else ""  # said in each table's title
+    # said in each table's title: "(--set a=1 --set b=2)"
+    setting = " ({})".format(" ".join(f"--set {s}" for s in args.set)) if args.set else ""
     sizes = [_size(t) for t in args.sizes.split(",")]
     log = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
     args.work.mkdir(parents=True, exist_ok=True)
