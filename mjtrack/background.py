@@ -41,10 +41,14 @@ class Background:
         if len(indices) < 3:
             raise MjtrackError("a background model needs at least 3 frames")
         picks = np.unique(np.linspace(0, len(indices) - 1, min(samples, len(indices))).astype(int))
-        stack = np.stack([float_rgb(read(indices[i])) for i in picks])
-        image = np.median(stack, axis=0).astype(np.float32)
-        # The background's noise: the median absolute deviation of the frames about the median.
-        noise = float(1.4826 * np.median(np.abs(stack - image[None]).max(axis=3)))
+        frames = [np.asarray(read(indices[i])) for i in picks]
+        if all(f.dtype == np.uint8 for f in frames):
+            image, noise = _median_uint8(frames)
+        else:
+            stack = np.stack([float_rgb(f) for f in frames])
+            image = np.median(stack, axis=0).astype(np.float32)
+            # The background's noise: the median absolute deviation about the median.
+            noise = float(1.4826 * np.median(np.abs(stack - image[None]).max(axis=3)))
         return cls(image, max(noise, 1.0))
 
     def mask(
@@ -119,6 +123,35 @@ class Background:
         flat = (2 * self.noise) ** 2
         # A flat window stays flat in shadow, with its variance scaled by the dimming.
         return (ncc > 0.5) | ((vb < flat) & (vg < flat))
+
+
+def _median_uint8(frames: list[np.ndarray]) -> tuple[np.ndarray, float]:
+    """:meth:`Background.from_frames`'s median image and noise of 8-bit frames, the same
+    numbers as ``np.median`` gives on their floats, in integer arithmetic: a partial sort of
+    each pixel's samples, and a histogram for the deviations' median (the shared 720p walk's
+    40 frames: 1.2 s instead of 7).
+
+    The two middle samples a and b (equal for an odd count) give the median (a + b) / 2, and
+    each deviation |x - (a + b) / 2| is a whole number of halves, 0 to 510."""
+    stack = np.stack([_rgb8(f) for f in frames], axis=-1)  # (H, W, 3, n): samples last
+    n = stack.shape[-1]
+    lo, hi = (n - 1) // 2, n // 2
+    part = np.partition(stack, (lo, hi), axis=-1)
+    twice = part[..., lo].astype(np.int16) + part[..., hi]  # 2 x the median
+    image = (twice / np.float32(2)).astype(np.float32)
+    dev2 = np.abs(2 * stack.astype(np.int16) - twice[..., None]).max(axis=2)  # (H, W, n)
+    counts = np.cumsum(np.bincount(dev2.ravel(), minlength=511))
+    total = int(counts[-1])
+    a, b = np.searchsorted(counts, [(total - 1) // 2 + 1, total // 2 + 1])
+    mad = np.float32((int(a) + int(b)) / 4)  # the middle two deviations' mean, in grey levels
+    return image, float(1.4826 * mad)
+
+
+def _rgb8(image: np.ndarray) -> np.ndarray:
+    """An 8-bit frame (H, W), (H, W, 3) or (H, W, 4) as RGB (H, W, 3) uint8."""
+    if image.ndim == 2:
+        return np.repeat(image[..., None], 3, axis=2)
+    return image[..., :3]
 
 
 def float_rgb(image: np.ndarray) -> np.ndarray:

@@ -40,6 +40,27 @@ def test_masks_match_the_person(walk_past_a_fixed_camera):
     assert min(scores) > 0.6, scores
 
 
+@pytest.mark.parametrize("n", [3, 4, 7, 40])
+@pytest.mark.parametrize("channels", [None, 3, 4])
+def test_median_of_8_bit_frames_is_numpys_median_of_their_floats(n, channels):
+    # The integer path (a partial sort and a histogram) against np.median on float RGB.
+    rng = np.random.default_rng(n)
+    shape = (9, 11) if channels is None else (9, 11, channels)
+    frames = [rng.integers(0, 256, shape, dtype=np.uint8) for _ in range(n)]
+    frames[0][0, 0] = 0  # (a deviation of 255 and more)
+    frames[1][0, 0] = 255
+    rgb = [np.repeat(f[..., None], 3, axis=2) if f.ndim == 2 else f[..., :3] for f in frames]
+    stack = np.stack(rgb).astype(np.float32)
+    image = np.median(stack, axis=0)
+    noise = float(1.4826 * np.median(np.abs(stack - image[None]).max(axis=3)))
+    bg = Background.from_frames(lambda i: frames[i], range(n))
+    np.testing.assert_array_equal(bg.image, image)
+    assert bg.noise == max(noise, 1.0)
+    # and 16-bit frames take NumPy's median itself
+    wide = Background.from_frames(lambda i: frames[i].astype(np.uint16) * 257, range(n))
+    np.testing.assert_array_equal(wide.image, image)
+
+
 def test_an_empty_frame_has_no_foreground(walk_past_a_fixed_camera):
     frames, _ = walk_past_a_fixed_camera
     bg = Background.from_frames(lambda i: frames[i], range(len(frames)))
