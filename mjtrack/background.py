@@ -129,11 +129,11 @@ def _median_uint8(frames: list[np.ndarray]) -> tuple[np.ndarray, float]:
     """:meth:`Background.from_frames`'s median image and noise of 8-bit frames, the same
     numbers as ``np.median`` gives on their floats, in integer arithmetic: a partial sort of
     each pixel's samples, and a histogram for the deviations' median (the shared 720p walk's
-    40 frames: 1.2 s instead of 7).
+    40 frames: 2.6 s instead of 6.2).
 
     The two middle samples a and b (equal for an odd count) give the median (a + b) / 2, and
     each deviation |x - (a + b) / 2| is a whole number of halves, 0 to 510."""
-    stack = np.stack([_rgb8(f) for f in frames], axis=-1)  # (H, W, 3, n): samples last
+    stack = np.stack([_as_rgb(f) for f in frames], axis=-1)  # (H, W, 3, n): samples last
     n = stack.shape[-1]
     lo, hi = (n - 1) // 2, n // 2
     part = np.partition(stack, (lo, hi), axis=-1)
@@ -147,8 +147,8 @@ def _median_uint8(frames: list[np.ndarray]) -> tuple[np.ndarray, float]:
     return image, float(1.4826 * mad)
 
 
-def _rgb8(image: np.ndarray) -> np.ndarray:
-    """An 8-bit frame (H, W), (H, W, 3) or (H, W, 4) as RGB (H, W, 3) uint8."""
+def _as_rgb(image: np.ndarray) -> np.ndarray:
+    """A frame (H, W), (H, W, 3) or (H, W, 4) as RGB (H, W, 3), of its own dtype."""
     if image.ndim == 2:
         return np.repeat(image[..., None], 3, axis=2)
     return image[..., :3]
@@ -159,10 +159,7 @@ def float_rgb(image: np.ndarray) -> np.ndarray:
     a = np.asarray(image)
     if a.dtype == np.uint16:
         a = a / 257.0
-    a = a.astype(np.float32)
-    if a.ndim == 2:
-        a = np.repeat(a[..., None], 3, axis=2)
-    return a[..., :3]
+    return _as_rgb(a.astype(np.float32))
 
 
 def iou(a: np.ndarray, b: np.ndarray) -> float:
