@@ -30,8 +30,14 @@ class Evaluation:
         Largest such distance, mm.
     mpjpe : float
         Mean per-joint position error over the keypoints the estimated parameters explain, mm.
+    mpjpe_image, mpjpe_depth : float
+        Its two parts seen from the camera, mm: the mean length of each keypoint's error
+        across the camera's viewing axis (in the image plane) and along it (in depth), which
+        one camera sees least. NaN where the result has no camera.
     keypoints : tuple of str
         Those keypoints.
+    per_keypoint : dict of str to float
+        Mean position error per keypoint, mm.
     past_bound : tuple of int
         Frames where an estimated joint is off by more than :data:`LOST_DEGREES`.
     per_joint : dict of str to float
@@ -43,9 +49,12 @@ class Evaluation:
     root_error: float
     root_error_max: float
     mpjpe: float
+    mpjpe_image: float
+    mpjpe_depth: float
     keypoints: tuple
     past_bound: tuple
     per_joint: dict
+    per_keypoint: dict
 
     def summary(self) -> str:
         past = ", ".join(map(str, self.past_bound[:20])) + (
@@ -58,6 +67,11 @@ class Evaluation:
             else "joint RMSE           - (no rotation estimated)",
             f"root error           {self.root_error:.1f} mm (max {self.root_error_max:.1f})",
             f"MPJPE                {self.mpjpe:.1f} mm over {len(self.keypoints)} keypoints"
+            + (
+                f" (image plane {self.mpjpe_image:.1f}, depth {self.mpjpe_depth:.1f})"
+                if math.isfinite(self.mpjpe_depth)
+                else ""
+            )
             if self.keypoints
             else "MPJPE                - (the parameters explain no keypoint's motion)",
             f"frames past {LOST_DEGREES:g} deg  {len(self.past_bound)}"
@@ -66,6 +80,9 @@ class Evaluation:
         worst = sorted(self.per_joint.items(), key=lambda kv: -kv[1])[:5]
         if worst:
             lines.append("worst joints         " + ", ".join(f"{k} {v:.2f}" for k, v in worst))
+        worst = sorted(self.per_keypoint.items(), key=lambda kv: -kv[1])[:5]
+        if worst:
+            lines.append("worst keypoints      " + ", ".join(f"{k} {v:.1f}" for k, v in worst))
         return "\n".join(lines)
 
 
@@ -125,14 +142,27 @@ def evaluate(model: BodyModel, result: dict, truth: dict) -> Evaluation:
     ]
     kp = np.stack([model.keypoints(x) for x in q])[:, keep]
     kpt = truth["keypoints"][ti][:, keep]
-    mpjpe = float(np.linalg.norm(kp - kpt, axis=2).mean() * 1000) if keep else math.nan
+    miss = (kp - kpt) * 1000  # (T, K, 3), mm
+    dist = np.linalg.norm(miss, axis=2)
+    mpjpe = float(dist.mean()) if keep else math.nan
+    image = depth = math.nan
+    if keep and "camera_rot" in result:
+        forward = np.asarray(result["camera_rot"])[ri, 2]  # (T, 3): the viewing axis
+        along = np.einsum("tkc,tc->tk", miss, forward)
+        depth = float(np.abs(along).mean())
+        image = float(np.linalg.norm(miss - along[..., None] * forward[:, None], axis=2).mean())
     return Evaluation(
         frames=len(common),
         joint_rmse=joint_rmse,
         root_error=float(root_d.mean()),
         root_error_max=float(root_d.max()),
         mpjpe=mpjpe,
+        mpjpe_image=image,
+        mpjpe_depth=depth,
         keypoints=tuple(model.keypoint_names[i] for i in keep),
         past_bound=past,
         per_joint=per_joint,
+        per_keypoint={
+            model.keypoint_names[i]: float(e) for i, e in zip(keep, dist.mean(axis=0), strict=True)
+        },
     )

@@ -139,3 +139,31 @@ def test_a_walk_is_tracked_again_once_its_gait_period_shows(synth_seq, monkeypat
         else:
             assert len(steps) == 89
     assert error[True] < 0.8 * error[False], error
+
+
+def test_eval_splits_the_keypoint_error_into_image_plane_and_depth(body_model):
+    # A result off the truth by 30 mm across the camera's view and 50 mm along it, every
+    # frame: MPJPE sqrt(30^2 + 50^2), of which 30 in the image plane and 50 in depth.
+    names = list(body_model.joint_names)
+    adr = {n: body_model.model.jnt_qposadr[body_model.joint_id(n)] for n in names}
+    qt = np.stack([body_model.qpos_from_named({"root_z": 0.9, "right_knee": 0.1 * f,
+                                               "left_elbow": 0.05 * f}) for f in range(5)])  # fmt: skip
+    truth = {"joint_names": np.array(names), "frames": np.arange(5), "qpos": qt,
+             "keypoints": np.stack([body_model.keypoints(q) for q in qt])}  # fmt: skip
+    q = qt.copy()
+    q[:, adr["root_x"]] += 0.03
+    q[:, adr["root_y"]] += 0.05
+    # The camera looks along +y (rows: right, down, forward).
+    rot = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+    result = {"joint_names": np.array(names), "frames": np.arange(5), "qpos": q,
+              "param_names": np.array(names), "camera_rot": np.repeat(rot[None], 5, axis=0)}  # fmt: skip
+    ev = evaluate(body_model, result, truth)
+    assert ev.mpjpe == pytest.approx(np.hypot(30, 50))
+    assert ev.mpjpe_image == pytest.approx(30) and ev.mpjpe_depth == pytest.approx(50)
+    assert set(ev.per_keypoint) == set(ev.keypoints)
+    assert all(v == pytest.approx(np.hypot(30, 50)) for v in ev.per_keypoint.values())
+    assert "image plane 30.0, depth 50.0" in ev.summary()
+    # A result without a camera has no split.
+    del result["camera_rot"]
+    ev = evaluate(body_model, result, truth)
+    assert np.isnan(ev.mpjpe_depth) and "depth" not in ev.summary()
