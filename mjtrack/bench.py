@@ -47,8 +47,8 @@ COMPARISONS = {
     "one iteration (5.3)": ({"iterate": False}, None),
     "backward (6.3)": ({}, "backward"),
 }
-FIGURES = ["params", "frames", "joint RMSE (deg)", "MPJPE (mm)", "root (mm)", "past 10 deg",
-           "fps"] + [f"{s} (ms)" for s in STAGES]  # fmt: skip
+FIGURES = ["params", "frames", "joint RMSE (deg)", "MPJPE (mm)", "of it in depth (mm)",
+           "root (mm)", "past 10 deg", "fps"] + [f"{s} (ms)" for s in STAGES]  # fmt: skip
 
 
 def default_clips() -> list[tuple[Path, Path | None]]:
@@ -82,6 +82,7 @@ def measure(seq_dir: Path, params: str, *, options=None, direction=None, start=N
         "frames": ev.frames,
         "joint": ev.joint_rmse,
         "mpjpe": ev.mpjpe,
+        "depth": ev.mpjpe_depth,
         "root": ev.root_error,
         "past": len(ev.past_bound),
         "fps": 1000 / np.median(ms) if len(ms) else float("nan"),
@@ -96,7 +97,7 @@ def measure_seeds(seq_dirs: list[Path], params: str, **kw) -> dict:
     ms = [measure(d, params, **kw) for d in seq_dirs]
     out = {
         k: float(np.mean([m[k] for m in ms]))
-        for k in ("joint", "mpjpe", "root", "past", "fps", "wall")
+        for k in ("joint", "mpjpe", "depth", "root", "past", "fps", "wall")
     }
     out["params"], out["frames"] = ms[0]["params"], ms[0]["frames"]
     out["stages"] = np.mean([m["stages"] for m in ms], axis=0)
@@ -112,7 +113,7 @@ def _fmt(value: float, digits: int) -> str:
 def _row(name, size, condition, m) -> list:
     one = len(m["mpjpe_seeds"]) == 1  # (several: past 10 deg is a mean, and each MPJPE follows)
     row = [name, size, condition, m["params"], m["frames"], _fmt(m["joint"], 2), _fmt(m["mpjpe"], 1),
-           _fmt(m["root"], 1), int(m["past"]) if one else _fmt(m["past"], 1), _fmt(m["fps"], 0)]  # fmt: skip
+           _fmt(m["depth"], 1), _fmt(m["root"], 1), int(m["past"]) if one else _fmt(m["past"], 1), _fmt(m["fps"], 0)]  # fmt: skip
     row += [_fmt(v, 2) for v in m["stages"]]
     if not one:
         row.append("/".join(_fmt(v, 1) for v in m["mpjpe_seeds"]))

@@ -138,6 +138,7 @@ def test_bench_prints_and_writes_its_table(tmp_path, capsys):
     for r in rows:
         cells = [c.strip() for c in r.split("|")[1:-1]]
         assert all(c.replace(".", "").isdigit() for c in cells[3:]), cells
+        assert float(cells[7]) <= float(cells[6])  # MPJPE's part in depth, of MPJPE
 
 
 def test_bench_over_several_seeds_gives_their_means(tmp_path, capsys):
@@ -194,7 +195,7 @@ def test_bench_set_lies_under_each_comparisons_own_settings(tmp_path, monkeypatc
 
     def measured(seqs, params, **kw):
         calls.append(kw)
-        return {"joint": 1.0, "mpjpe": 1.0, "root": 1.0, "past": 0, "fps": 1.0, "wall": 0.0,
+        return {"joint": 1.0, "mpjpe": 1.0, "depth": 1.0, "root": 1.0, "past": 0, "fps": 1.0, "wall": 0.0,
                 "params": 27, "frames": 4, "stages": [0.0] * 4, "mpjpe_seeds": [1.0]}  # fmt: skip
 
     monkeypatch.setattr(bench, "measure_seeds", measured)
