@@ -86,6 +86,12 @@ class TrackOptions:
         Where that prior pulls: "start" (the start frame's values: what the camera does not
         see keeps its aligned pose; real motion holds a twisted hip or an abducted arm) or
         "zero" (the neutral pose).
+    twist_heading : bool
+        With ``pose_centre = "start"`` and the yaw and the twists estimated, half that prior
+        holds the waist's and the hips' twists in the world: the yaw plus each twist (the
+        chest's and each thigh's heading) at its start value, turned as the root's path turns,
+        so that the pelvis may swing under them as a walker's does (see
+        :mod:`mjtrack.priors`). False: all of it at their joint values.
     symmetry, symmetry_sigma : float
         The prior that pulls hidden far-side limbs toward the near side's mirror image
         (lambda in grey levels, sigma in rad), weighted by how hidden the limb is; 0 for none.
@@ -217,6 +223,7 @@ class TrackOptions:
     pose_prior: float = 2.0
     pose_sigma: float = 0.3
     pose_centre: str = "start"
+    twist_heading: bool = True
     ankle_sigma: float = 0.6
     symmetry: float = 2.0
     mirror: str = "auto"

@@ -4,6 +4,15 @@
   ankle, whose foot shows few pixels) are held toward their start-frame values (or zero, see
   TrackOptions.pose_centre): where the image says little they would wander; where it does see
   them the image overrides the prior.
+- With TrackOptions.twist_heading, the twists of the waist and the hips are held in the
+  world as well as at their joint values: a walker's pelvis swings about the vertical, 20 degrees
+  either way in the CMU walk, while the chest and the legs keep facing the way the body goes.
+  A side view barely sees that swing (the pelvis turned and its children turned back looks the
+  same), so the prior holds the yaw plus each twist (the chest's or a thigh's heading) at its
+  start value, turned as the root's path has turned since. Where the chest turns ahead of the
+  path (in a turn, or with a yaw gone astray), the prior fades back to the joint values
+  (TURN_FADE), so that it neither holds a turning body back nor keeps a wrong yaw. Half of
+  it holds the joint values throughout (TWIST_SHARE): the pelvis swings, but within reason.
 - The limbs of the far side that the camera does not see follow the near side's mirror image
   (the paper's Section 6.4): half a gait period earlier when the near side moves periodically
   ("half-period"), at the same time ("copy"); before a walker's period shows, the swinging
@@ -44,6 +53,20 @@ ANTI_PHASE_TIME = 2.0
 #: - near(0)): a side view hardly sees them, so the near side's values are mostly its prior's,
 #: and real people hold them unequally (one foot turned out, one arm held away).
 MIRROR_OFFSET = ("_twist", "_abduct", "_bend")
+#: Joints (by name ending) whose twist prior holds the heading of the body they turn (the yaw
+#: plus the twist), not the joint value: a side view cannot tell a pelvis that swings under a
+#: chest and legs that keep their heading from one that does not (see PosePriors.rows).
+HEADING_TWISTS = ("waist_twist", "_hip_twist")
+#: The share of those twists' prior that holds the headings; the rest holds the joint values,
+#: so that the pelvis swings within reason (a side view hardly sees it: wholly free, it
+#: wandered 10 degrees and more on the procedural stairs, whose pelvis does not swing).
+TWIST_SHARE = 0.5
+#: Where the chest's heading is this far (rad) from its start value turned with the path, the
+#: share fades to 0, times exp(-(off / TURN_FADE)^2).
+TURN_FADE = math.radians(15.0)
+#: PosePriors.path_turn takes the path's direction over this many seconds (a stride, so that
+#: the pelvis's sway from side to side cancels).
+PATH_TIME = 1.0
 #: The travel direction of the heading prior is the root's over this many seconds.
 TRAVEL_TIME = 0.5
 #: ... over windows ending in the last this many seconds (see PosePriors.travel_axis).
@@ -112,6 +135,20 @@ class PosePriors:
         self._yaw_dof = (
             int(m.jnt_dofadr[model.joint_id("root_yaw")]) if "root_yaw" in params.names else None
         )
+        # The sign of each heading twist's axis along the vertical: the world heading of the
+        # body it turns is the root's yaw plus sign times the twist (the right side's axes
+        # point down).
+        self._twist_sign = {
+            int(m.jnt_dofadr[j]): float(np.sign(m.jnt_axis[j][2]))
+            for j, name in enumerate(model.joint_names)
+            if name.endswith(HEADING_TWISTS) and name in estimated and m.jnt_axis[j][2] != 0
+        } if options.twist_heading and self._yaw_dof is not None else {}  # fmt: skip
+        # The qpos addresses whose sum is the chest's heading: the yaw and the waist's twist.
+        self._chest_qadr = [
+            self._dof_qadr[dof]
+            for dof in (self._yaw_dof, *self._twist_sign)
+            if dof is not None and model.dof_names[dof] in ("root_yaw", "waist_twist")
+        ]
 
     def rows(self, history: list, gait, q_t: np.ndarray, hidden: np.ndarray):
         """The prior rows for the step from frame t (pose ``q_t``).
@@ -138,12 +175,25 @@ class PosePriors:
         o = self.options
         nv = self.model.nv
         rows, b, c = [], [], []
+        L_twist, b_twist, c_twist = [], [], []  # the heading twists' rows (see HEADING_TWISTS)
         if o.pose_prior > 0:
             centre = history[0] if o.pose_centre == "start" and history else None
+            turn, held = self.path_turn(history, q_t)
+            yaw_adr = self._dof_qadr[self._yaw_dof] if self._yaw_dof is not None else -1
             for dof, sigma in self._weak:
-                rows.append(dof)
-                b.append(0.0 if centre is None else float(centre[self._dof_qadr[dof]]))
-                c.append((o.pose_prior / sigma) ** 2)
+                weight = (o.pose_prior / sigma) ** 2
+                target = 0.0 if centre is None else float(centre[self._dof_qadr[dof]])
+                sign = self._twist_sign.get(dof) if centre is not None and held > 0 else None
+                if sign is None or held < 1.0:  # the joint value, (1 - held) of it
+                    rows.append(dof)
+                    b.append(target)
+                    c.append(weight if sign is None else weight * (1.0 - held))
+                if sign is not None:  # yaw + sign * twist: the heading of the body it turns
+                    row = np.zeros(nv)
+                    row[self._yaw_dof], row[dof] = 1.0, sign
+                    L_twist.append(row)
+                    b_twist.append(float(centre[yaw_adr]) + sign * target + turn)
+                    c_twist.append(weight * held)
         axis = self.travel_axis(history) if o.heading > 0 else None
         if axis is not None:
             # The body faces along the way it goes (forwards or backwards), not across it.
@@ -151,7 +201,9 @@ class PosePriors:
             rows.append(self._yaw_dof)
             b.append(yaw + (axis - yaw + math.pi / 2) % math.pi - math.pi / 2)
             c.append((o.heading / o.heading_sigma) ** 2)
-        L_extra = []
+        L_extra = L_twist
+        b += b_twist
+        c += c_twist
         mode, period = mirror = self.mirror_mode(history, gait)
         if o.symmetry > 0 and mode != "off":
             hist = np.asarray(history)
@@ -187,6 +239,39 @@ class PosePriors:
             L = np.vstack([L, np.array(L_extra)])
         q_dof = np.where(self._dof_qadr >= 0, q_t[np.maximum(self._dof_qadr, 0)], 0.0)
         return L, np.array(b), np.array(c), q_dof, mirror
+
+    def path_turn(self, history: list, q_t: np.ndarray) -> tuple[float, float]:
+        """How far the body's path has turned since the run began, and how firmly the heading
+        twists' prior holds now (see HEADING_TWISTS).
+
+        Returns
+        -------
+        turn : float
+            The root's direction of travel over the last PATH_TIME seconds less its
+            direction over the first (rad, -pi to pi); 0 until the path is that long.
+        held : float
+            The share of the prior on the headings: TWIST_SHARE exp(-(off / TURN_FADE)^2),
+            off the chest's heading in frame t (the yaw plus the waist's twist) less its start
+            value turned by ``turn``: TWIST_SHARE while the chest faces along the path as it
+            did at the start, fading out where it turns ahead of the path (a turn, or a yaw
+            gone astray). 0 where the root moved slower than
+            IN_PLACE_SPEED over the first or the last PATH_TIME seconds (a body in place has
+            no path to turn with).
+        """
+        k = max(2, int(round(PATH_TIME * self.fps)))
+        if not self._twist_sign or not history:
+            return 0.0, 0.0
+        turn = 0.0
+        if len(history) > k:
+            first = history[k][self._root_xy] - history[0][self._root_xy]
+            last = history[-1][self._root_xy] - history[-1 - k][self._root_xy]
+            slowest = IN_PLACE_SPEED * k / self.fps
+            if min(np.linalg.norm(first), np.linalg.norm(last)) < slowest:
+                return 0.0, 0.0
+            turn = _wrap(math.atan2(last[1], last[0]) - math.atan2(first[1], first[0]))
+        chest = self._chest_qadr
+        off = _wrap(float(np.sum(q_t[chest]) - np.sum(history[0][chest])) - turn)
+        return turn, TWIST_SHARE * math.exp(-((off / TURN_FADE) ** 2))
 
     def mirror_mode(self, history: list, gait) -> tuple[str, float | None]:
         """How the far side follows the near one now: "half-period" (with the period, frames),
@@ -257,3 +342,8 @@ class PosePriors:
         if math.hypot(c, s) < 0.5 * float(w.sum()):
             return None
         return 0.5 * math.atan2(s, c)
+
+
+def _wrap(angle: float) -> float:
+    """``angle`` (rad) within -pi to pi."""
+    return (angle + math.pi) % (2 * math.pi) - math.pi

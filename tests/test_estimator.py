@@ -454,7 +454,8 @@ def test_the_heading_prior_turns_the_body_along_the_way_it_goes(body_model, yaw,
 
     def yaw_targets(priors, history):
         L, b, _, _, _ = priors.rows(history, None, history[-1], np.zeros(m.nbody))
-        return [math.degrees(t) for row, t in zip(L, b, strict=True) if row[dof] == 1.0]
+        return [math.degrees(t) for row, t in zip(L, b, strict=True)
+                if row[dof] == 1.0 and np.count_nonzero(row) == 1]  # fmt: skip
 
     def then(history, n, vx, vy):  # n more frames at (vx, vy) m/s
         for _ in range(n):
