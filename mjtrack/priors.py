@@ -54,8 +54,9 @@ ANTI_PHASE_TIME = 2.0
 #: and real people hold them unequally (one foot turned out, one arm held away).
 MIRROR_OFFSET = ("_twist", "_abduct", "_bend")
 #: Joints (by name ending) whose twist prior holds the heading of the body they turn (the yaw
-#: plus the twist), not the joint value: a side view cannot tell a pelvis that swings under a
-#: chest and legs that keep their heading from one that does not (see PosePriors.rows).
+#: plus the twist) as well as the joint value: a side view cannot tell a pelvis that swings
+#: under a chest and legs that keep their heading from one that does not (see
+#: PosePriors.path_turn).
 HEADING_TWISTS = ("waist_twist", "_hip_twist")
 #: The share of those twists' prior that holds the headings; the rest holds the joint values,
 #: so that the pelvis swings within reason (a side view hardly sees it: wholly free, it
@@ -178,22 +179,22 @@ class PosePriors:
         L_twist, b_twist, c_twist = [], [], []  # the heading twists' rows (see HEADING_TWISTS)
         if o.pose_prior > 0:
             centre = history[0] if o.pose_centre == "start" and history else None
-            turn, held = self.path_turn(history, q_t)
+            turn, share = self.path_turn(history, q_t)
             yaw_adr = self._dof_qadr[self._yaw_dof] if self._yaw_dof is not None else -1
             for dof, sigma in self._weak:
                 weight = (o.pose_prior / sigma) ** 2
                 target = 0.0 if centre is None else float(centre[self._dof_qadr[dof]])
-                sign = self._twist_sign.get(dof) if centre is not None and held > 0 else None
-                if sign is None or held < 1.0:  # the joint value, (1 - held) of it
+                sign = self._twist_sign.get(dof) if centre is not None and share > 0 else None
+                if sign is None or share < 1.0:  # the joint value, (1 - share) of it
                     rows.append(dof)
                     b.append(target)
-                    c.append(weight if sign is None else weight * (1.0 - held))
+                    c.append(weight if sign is None else weight * (1.0 - share))
                 if sign is not None:  # yaw + sign * twist: the heading of the body it turns
                     row = np.zeros(nv)
                     row[self._yaw_dof], row[dof] = 1.0, sign
                     L_twist.append(row)
                     b_twist.append(float(centre[yaw_adr]) + sign * target + turn)
-                    c_twist.append(weight * held)
+                    c_twist.append(weight * share)
         axis = self.travel_axis(history) if o.heading > 0 else None
         if axis is not None:
             # The body faces along the way it goes (forwards or backwards), not across it.
@@ -241,25 +242,24 @@ class PosePriors:
         return L, np.array(b), np.array(c), q_dof, mirror
 
     def path_turn(self, history: list, q_t: np.ndarray) -> tuple[float, float]:
-        """How far the body's path has turned since the run began, and how firmly the heading
-        twists' prior holds now (see HEADING_TWISTS).
+        """How far the body's path has turned since the run began, and the share of the heading
+        twists' prior that holds their headings now (see HEADING_TWISTS).
 
         Returns
         -------
         turn : float
             The root's direction of travel over the last PATH_TIME seconds less its
             direction over the first (rad, -pi to pi); 0 until the path is that long.
-        held : float
-            The share of the prior on the headings: TWIST_SHARE exp(-(off / TURN_FADE)^2),
-            off the chest's heading in frame t (the yaw plus the waist's twist) less its start
-            value turned by ``turn``: TWIST_SHARE while the chest faces along the path as it
-            did at the start, fading out where it turns ahead of the path (a turn, or a yaw
-            gone astray). 0 where the root moved slower than
-            IN_PLACE_SPEED over the first or the last PATH_TIME seconds (a body in place has
-            no path to turn with).
+        share : float
+            TWIST_SHARE exp(-(off / TURN_FADE)^2), off the chest's heading in frame t (the yaw
+            plus the waist's twist) less its start value turned by ``turn``: TWIST_SHARE while
+            the chest faces along the path as it did at the start, fading out where it turns
+            ahead of the path (a turn, or a yaw gone astray). 0 where the root moved slower
+            than IN_PLACE_SPEED over the first or the last PATH_TIME seconds (a body in place
+            has no path to turn with).
         """
         k = max(2, int(round(PATH_TIME * self.fps)))
-        if not self._twist_sign or not history:
+        if not self._twist_sign or not history or len(self._root_xy) != 2:
             return 0.0, 0.0
         turn = 0.0
         if len(history) > k:

@@ -108,13 +108,13 @@ def test_in_a_turn_the_twist_prior_lets_go_and_then_turns_with_the_body(body_mod
     yaws = [0.0] * 45 + [0.5 * math.pi * (1 - math.cos(math.pi * k / n)) / 2 for k in range(n)]
     history = _walk(body_model, yaws + [0.5 * math.pi] * 45, **twist)
     mid = 45 + n // 2
-    turn, held = priors.path_turn(history[: mid + 1], history[mid])
-    assert 0.1 < turn < 0.25 * math.pi and held < 0.5  # the path lags behind
+    turn, share = priors.path_turn(history[: mid + 1], history[mid])
+    assert 0.1 < turn < 0.25 * math.pi and share < 0.5  # the path lags behind
     coupled, plain = _twist_rows(priors, body_model, history[: mid + 1])
     for name in TWISTS:
         assert coupled[name][2] < plain[name][2]  # mostly the joint value now
-    turn, held = priors.path_turn(history, history[-1])
-    assert turn == pytest.approx(0.5 * math.pi, abs=1e-9) and held == pytest.approx(TWIST_SHARE)
+    turn, share = priors.path_turn(history, history[-1])
+    assert turn == pytest.approx(0.5 * math.pi, abs=1e-9) and share == pytest.approx(TWIST_SHARE)
     coupled, _ = _twist_rows(priors, body_model, history)
     for name, (value, target, _) in coupled.items():
         assert value == pytest.approx(target, abs=1e-9), name  # twists held, body turned
@@ -128,8 +128,8 @@ def test_a_yaw_gone_astray_is_not_held_by_the_twist_prior(body_model):
     history = _walk(body_model, [0.0] * 40)
     for pose, k in zip(history[30:], range(10), strict=True):
         pose[body_model.model.jnt_qposadr[body_model.joint_id("root_yaw")]] = math.radians(3 * k)
-    _, held = priors.path_turn(history, history[-1])
-    assert held < 0.05
+    _, share = priors.path_turn(history, history[-1])
+    assert share < 0.05
 
 
 @pytest.mark.parametrize("profile", ["stairs", "corner"])
