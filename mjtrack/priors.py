@@ -268,9 +268,9 @@ class PosePriors:
             slowest = IN_PLACE_SPEED * k / self.fps
             if min(np.linalg.norm(first), np.linalg.norm(last)) < slowest:
                 return 0.0, 0.0
-            turn = _wrap(math.atan2(last[1], last[0]) - math.atan2(first[1], first[0]))
+            turn = wrap_angle(math.atan2(last[1], last[0]) - math.atan2(first[1], first[0]))
         chest = self._chest_qadr
-        off = _wrap(float(np.sum(q_t[chest]) - np.sum(history[0][chest])) - turn)
+        off = wrap_angle(float(np.sum(q_t[chest]) - np.sum(history[0][chest])) - turn)
         return turn, TWIST_SHARE * math.exp(-((off / TURN_FADE) ** 2))
 
     def mirror_mode(self, history: list, gait) -> tuple[str, float | None]:
@@ -344,6 +344,6 @@ class PosePriors:
         return 0.5 * math.atan2(s, c)
 
 
-def _wrap(angle: float) -> float:
+def wrap_angle(angle: float) -> float:
     """``angle`` (rad) within -pi to pi."""
     return (angle + math.pi) % (2 * math.pi) - math.pi

@@ -37,7 +37,7 @@ from .model import BodyModel
 from .options import STAGES, FrameLog, TrackOptions
 from .params import ParamSet
 from .person import SEEN as KEYPOINT_SEEN  # (a detector keypoint counts from this confidence)
-from .priors import PosePriors
+from .priors import PosePriors, wrap_angle
 from .solve import (
     bounded_step,
     condition_number,
@@ -925,7 +925,7 @@ class Tracker:
         """How far (rad, 0 to pi) pose ``q``'s root has turned about the vertical since the
         anchor's reference frame."""
         turn = float(q[self._yaw_qadr] - self.ref_frame[1][self._yaw_qadr])
-        return abs((turn + math.pi) % (2 * math.pi) - math.pi)
+        return abs(wrap_angle(turn))
 
     def _seen_points(self, points: _Samples, world: np.ndarray, camera: Camera, lookup):
         """The pixels (N, 2) and camera depths (N,), m, of ``points`` (at ``world`` (N, 3), m),
