@@ -11,7 +11,7 @@ from mjtrack.params import resolve
 from mjtrack.priors import PATH_TIME, TWIST_SHARE, PosePriors
 
 FPS = 30.0
-ON = TrackOptions()  # twist_heading on, the default
+ON = TrackOptions(twist_heading=True)
 TWISTS = ("waist_twist", "left_hip_twist", "right_hip_twist")
 BODIES = {"waist_twist": "chest", "left_hip_twist": "left_thigh", "right_hip_twist": "right_thigh"}
 
@@ -83,8 +83,7 @@ def test_a_swinging_pelvis_under_steady_legs_and_chest_meets_the_twist_prior(bod
     targets, which take TWIST_SHARE of the prior's weight."""
     poses = _swinging_walk(body_model)
     world = PosePriors(body_model, resolve(body_model, "full"), ON, fps=FPS)
-    joint = PosePriors(body_model, resolve(body_model, "full"),
-                       TrackOptions(twist_heading=False), fps=FPS)  # fmt: skip
+    joint = PosePriors(body_model, resolve(body_model, "full"), TrackOptions(), fps=FPS)  # off
     for t in range(1, len(poses)):
         coupled, plain = _twist_rows(world, body_model, poses[: t + 1])
         assert set(coupled) == set(plain) == set(TWISTS)
