@@ -5,8 +5,9 @@
   TrackOptions.pose_centre): where the image says little they would wander; where it does see
   them the image overrides the prior.
 - With TrackOptions.twist_heading, the twists of the waist and the hips are held in the
-  world as well as at their joint values: a walker's pelvis swings about the vertical, 20 degrees
-  either way in the CMU walk, while the chest and the legs keep facing the way the body goes.
+  world as well as at their joint values: a walker's pelvis swings about the vertical, 20
+  degrees either way in the CMU walk, while the chest and the legs keep facing the way the
+  body goes.
   A side view barely sees that swing (the pelvis turned and its children turned back looks the
   same), so the prior holds the yaw plus each twist (the chest's or a thigh's heading) at its
   start value, turned as the root's path has turned since. Where the chest turns ahead of the
@@ -185,10 +186,9 @@ class PosePriors:
                 weight = (o.pose_prior / sigma) ** 2
                 target = 0.0 if centre is None else float(centre[self._dof_qadr[dof]])
                 sign = self._twist_sign.get(dof) if centre is not None and share > 0 else None
-                if sign is None or share < 1.0:  # the joint value, (1 - share) of it
-                    rows.append(dof)
-                    b.append(target)
-                    c.append(weight if sign is None else weight * (1.0 - share))
+                rows.append(dof)  # the joint value ((1 - share) of it for a heading twist)
+                b.append(target)
+                c.append(weight if sign is None else weight * (1.0 - share))
                 if sign is not None:  # yaw + sign * twist: the heading of the body it turns
                     row = np.zeros(nv)
                     row[self._yaw_dof], row[dof] = 1.0, sign
