@@ -91,9 +91,9 @@ class TrackOptions:
         holds the waist's and the hips' twists in the world: the yaw plus each twist (the
         chest's and each thigh's heading) at its start value, turned as the root's path turns,
         so that the pelvis may swing under them as a walker's does (see
-        :mod:`mjtrack.priors`). Off by default: it helps walkers and runners (the CMU walk
-        40.8 to 39.3 mm, the CMU run 41.0 to 34.1, the procedural corner), but a body in place
-        in front of a moving clutter lost its yaw with it (the HDM05 squat 27.5 to 139.3 mm).
+        :mod:`mjtrack.priors`); not for a body in place (no path to turn with). False: all
+        of it at their joint values (the CMU walk 38.2 mm with it, 40.8 without; the CMU run
+        38.6 and 41.0; but the procedural walks, whose pelvis does not swing, a little worse).
     symmetry, symmetry_sigma : float
         The prior that pulls hidden far-side limbs toward the near side's mirror image
         (lambda in grey levels, sigma in rad), weighted by how hidden the limb is; 0 for none.
@@ -225,7 +225,7 @@ class TrackOptions:
     pose_prior: float = 2.0
     pose_sigma: float = 0.3
     pose_centre: str = "start"
-    twist_heading: bool = False
+    twist_heading: bool = True
     ankle_sigma: float = 0.6
     symmetry: float = 2.0
     mirror: str = "auto"

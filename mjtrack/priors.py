@@ -4,10 +4,10 @@
   ankle, whose foot shows few pixels) are held toward their start-frame values (or zero, see
   TrackOptions.pose_centre): where the image says little they would wander; where it does see
   them the image overrides the prior.
-- With TrackOptions.twist_heading, the twists of the waist and the hips are held in the
-  world as well as at their joint values: a walker's pelvis swings about the vertical, 20
-  degrees either way in the CMU walk, while the chest and the legs keep facing the way the
-  body goes.
+- With TrackOptions.twist_heading (the default), for a body that moves from the start, the
+  twists of the waist and the hips are held in the world as well as at their joint values:
+  a walker's pelvis swings about the vertical, 20 degrees either way in the CMU walk, while
+  the chest and the legs keep facing the way the body goes.
   A side view barely sees that swing (the pelvis turned and its children turned back looks the
   same), so the prior holds the yaw plus each twist (the chest's or a thigh's heading) at its
   start value, turned as the root's path has turned since. Where the chest turns ahead of the
@@ -69,6 +69,12 @@ TURN_FADE = math.radians(15.0)
 #: PosePriors.path_turn takes the path's direction over this many seconds (a stride, so that
 #: the pelvis's sway from side to side cancels).
 PATH_TIME = 1.0
+#: Before the path is PATH_TIME long, the headings are held only once the root has moved
+#: this many seconds (2 frames at least) and as fast as IN_PLACE_SPEED on average since the
+#: start: a body in place from the start (a squat, a jump, rising from a chair) keeps its
+#: twists at their joint values throughout. Held in the world, their yaw could drift in
+#: clutter with the twists making up for it (HDM05 squat with clutter: 27.5 -> 139.3 mm).
+MOVE_TIME = 0.05
 #: The travel direction of the heading prior is the root's over this many seconds.
 TRAVEL_TIME = 0.5
 #: ... over windows ending in the last this many seconds (see PosePriors.travel_axis).
@@ -256,7 +262,8 @@ class PosePriors:
             the chest faces along the path as it did at the start, fading out where it turns
             ahead of the path (a turn, or a yaw gone astray). 0 where the root moved slower
             than IN_PLACE_SPEED over the first or the last PATH_TIME seconds (a body in place
-            has no path to turn with).
+            has no path to turn with), and before that, until the root has moved for
+            MOVE_TIME at that speed on average since the start.
         """
         k = max(2, int(round(PATH_TIME * self.fps)))
         if not self._twist_sign or not history or len(self._root_xy) != 2:
@@ -269,6 +276,14 @@ class PosePriors:
             if min(np.linalg.norm(first), np.linalg.norm(last)) < slowest:
                 return 0.0, 0.0
             turn = wrap_angle(math.atan2(last[1], last[0]) - math.atan2(first[1], first[0]))
+        else:  # no turn yet; but a walker from the start, or a body in place?
+            so_far = history[-1][self._root_xy] - history[0][self._root_xy]
+            steps = len(history) - 1
+            if (
+                steps < max(2, round(MOVE_TIME * self.fps))
+                or np.linalg.norm(so_far) < IN_PLACE_SPEED * steps / self.fps
+            ):
+                return 0.0, 0.0
         chest = self._chest_qadr
         off = wrap_angle(float(np.sum(q_t[chest]) - np.sum(history[0][chest])) - turn)
         return turn, TWIST_SHARE * math.exp(-((off / TURN_FADE) ** 2))

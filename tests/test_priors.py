@@ -8,7 +8,8 @@ import pytest
 
 from mjtrack.options import TrackOptions
 from mjtrack.params import resolve
-from mjtrack.priors import PATH_TIME, TWIST_SHARE, PosePriors
+from mjtrack.priors import MOVE_TIME, PATH_TIME, TWIST_SHARE, PosePriors
+from mjtrack.symmetry import IN_PLACE_SPEED
 
 FPS = 30.0
 ON = TrackOptions(twist_heading=True)
@@ -83,8 +84,9 @@ def test_a_swinging_pelvis_under_steady_legs_and_chest_meets_the_twist_prior(bod
     targets, which take TWIST_SHARE of the prior's weight."""
     poses = _swinging_walk(body_model)
     world = PosePriors(body_model, resolve(body_model, "full"), ON, fps=FPS)
-    joint = PosePriors(body_model, resolve(body_model, "full"), TrackOptions(), fps=FPS)  # off
-    for t in range(1, len(poses)):
+    off = TrackOptions(twist_heading=False)
+    joint = PosePriors(body_model, resolve(body_model, "full"), off, fps=FPS)
+    for t in range(2, len(poses)):  # from 2 frames on (MOVE_TIME)
         coupled, plain = _twist_rows(world, body_model, poses[: t + 1])
         assert set(coupled) == set(plain) == set(TWISTS)
         for name, (value, target, weight) in coupled.items():
@@ -141,11 +143,27 @@ def test_no_coupled_rows_where_the_twists_or_the_yaw_are_not_estimated(body_mode
 
 
 def test_no_coupled_rows_for_a_body_in_place(body_model):
-    """Standing (a squat, a jump) has no path to take a heading from: once it has stood for
-    PATH_TIME, the joint values (before, the start's heading, as for a walker)."""
+    """Standing (a squat, a jump) has no path to take a heading from: the joint values hold
+    the twists throughout, in the first PATH_TIME too, where the path has no turn yet."""
     priors = PosePriors(body_model, resolve(body_model, "full"), ON, fps=FPS)
-    history = _walk(body_model, [0.0] * 60, speed=0.0)
-    k = round(PATH_TIME * FPS)
-    assert set(_twist_rows(priors, body_model, history[:k])[0]) == set(TWISTS)
-    assert _twist_rows(priors, body_model, history[: k + 1])[0] == {}
-    assert _twist_rows(priors, body_model, history)[0] == {}
+    history = _walk(body_model, [0.0] * round(2 * PATH_TIME * FPS), speed=0.0)
+    for t in range(len(history)):
+        assert _twist_rows(priors, body_model, history[: t + 1])[0] == {}, t
+
+
+def test_coupled_rows_once_the_body_is_seen_to_walk(body_model):
+    """A walker gets the coupled rows from MOVE_TIME (2 frames) on. One that stands still
+    first gets them once its mean speed since the start reaches IN_PLACE_SPEED."""
+    priors = PosePriors(body_model, resolve(body_model, "full"), ON, fps=FPS)
+    steps = max(2, round(MOVE_TIME * FPS))
+    walker = _walk(body_model, [0.0] * 20)
+    assert _twist_rows(priors, body_model, walker[:steps])[0] == {}
+    assert set(_twist_rows(priors, body_model, walker[: steps + 1])[0]) == set(TWISTS)
+    speed = 1.2
+    history = _walk(body_model, [0.0] * 10, speed=0.0) + _walk(body_model, [0.0] * 20, speed)
+    for t in range(2, len(history)):
+        x = history[t][body_model.model.jnt_qposadr[body_model.joint_id("root_x")]]
+        walks = x / (t / FPS) >= IN_PLACE_SPEED  # the mean speed since the start
+        coupled = _twist_rows(priors, body_model, history[: t + 1])[0]
+        assert set(coupled) == (set(TWISTS) if walks else set()), t
+    assert coupled  # it did start walking
