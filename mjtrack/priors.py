@@ -14,6 +14,10 @@
   path (in a turn, or with a yaw gone astray), the prior fades back to the joint values
   (TURN_FADE), so that it neither holds a turning body back nor keeps a wrong yaw. Half of
   it holds the joint values throughout (TWIST_SHARE): the pelvis swings, but within reason.
+  Those values are the start's with the pelvis turned to face along its path (PosePriors.
+  path_turn's ``swing``): a start frame at one end of the swing would otherwise hold the
+  pelvis there (the CMU walk starts 19 degrees off its path, its chest and legs facing along
+  it).
 - The limbs of the far side that the camera does not see follow the near side's mirror image
   (the paper's Section 6.4): half a gait period earlier when the near side moves periodically
   ("half-period"), at the same time ("copy"); before a walker's period shows, the swinging
@@ -75,6 +79,15 @@ PATH_TIME = 1.0
 #: twists at their joint values throughout. Held in the world, their yaw could drift in
 #: clutter with the twists making up for it (HDM05 squat with clutter: 27.5 -> 139.3 mm).
 MOVE_TIME = 0.05
+#: A start pose's pelvis turned further than this (rad) off the direction of its path is not a
+#: walker's swing (a side step, a crab walk): its twists' joint values stay the start's.
+SWING_MAX = math.radians(30.0)
+#: How far (m) the tracked root may stray across its path (mostly in depth, which one camera
+#: sees least): the start swing is shrunk toward 0 by atan(PATH_NOISE / the path's length), so
+#: that the uncertain direction of a short path does not move the twists' targets. (Moved by
+#: the 1 to 4 degrees that a procedural walk's first frames make, whose pelvis faces its path,
+#: they lost three stairs at 640x480 in a suite of 41 runs.)
+PATH_NOISE = 0.03
 #: The travel direction of the heading prior is the root's over this many seconds.
 TRAVEL_TIME = 0.5
 #: ... over windows ending in the last this many seconds (see PosePriors.travel_axis).
@@ -186,16 +199,18 @@ class PosePriors:
         L_twist, b_twist, c_twist = [], [], []  # the heading twists' rows (see HEADING_TWISTS)
         if o.pose_prior > 0:
             centre = history[0] if o.pose_centre == "start" and history else None
-            turn, share = self.path_turn(history, q_t)
+            turn, share, swing = self.path_turn(history, q_t)
             yaw_adr = self._dof_qadr[self._yaw_dof] if self._yaw_dof is not None else -1
             for dof, sigma in self._weak:
                 weight = (o.pose_prior / sigma) ** 2
                 target = 0.0 if centre is None else float(centre[self._dof_qadr[dof]])
-                sign = self._twist_sign.get(dof) if centre is not None and share > 0 else None
+                sign = self._twist_sign.get(dof) if centre is not None else None
                 rows.append(dof)  # the joint value ((1 - share) of it for a heading twist)
-                b.append(target)
+                # (a heading twist's with the start pose's pelvis facing along its path)
+                b.append(target if sign is None else target + sign * swing)
                 c.append(weight if sign is None else weight * (1.0 - share))
-                if sign is not None:  # yaw + sign * twist: the heading of the body it turns
+                if sign is not None and share > 0:  # yaw + sign * twist: the heading of the
+                    # body it turns
                     row = np.zeros(nv)
                     row[self._yaw_dof], row[dof] = 1.0, sign
                     L_twist.append(row)
@@ -247,9 +262,10 @@ class PosePriors:
         q_dof = np.where(self._dof_qadr >= 0, q_t[np.maximum(self._dof_qadr, 0)], 0.0)
         return L, np.array(b), np.array(c), q_dof, mirror
 
-    def path_turn(self, history: list, q_t: np.ndarray) -> tuple[float, float]:
-        """How far the body's path has turned since the run began, and the share of the heading
-        twists' prior that holds their headings now (see HEADING_TWISTS).
+    def path_turn(self, history: list, q_t: np.ndarray) -> tuple[float, float, float]:
+        """How far the body's path has turned since the run began, the share of the heading
+        twists' prior that holds their headings now, and how far the start pose's pelvis was
+        turned off its path (see HEADING_TWISTS).
 
         Returns
         -------
@@ -260,33 +276,45 @@ class PosePriors:
             TWIST_SHARE exp(-(off / TURN_FADE)^2), off the chest's heading in frame t (the yaw
             plus the waist's twist) less its start value turned by ``turn``: TWIST_SHARE while
             the chest faces along the path as it did at the start, fading out where it turns
-            ahead of the path (a turn, or a yaw gone astray). 0 where the root moved slower
-            than IN_PLACE_SPEED over the first or the last PATH_TIME seconds (a body in place
-            has no path to turn with), and before that, until the root has moved for
-            MOVE_TIME at that speed on average since the start.
+            ahead of the path (a turn, or a yaw gone astray).
+        swing : float
+            The start frame's yaw less the path's direction over its first PATH_TIME seconds
+            (so far, before that), modulo pi (a body may walk backwards), shrunk toward 0 by
+            the doubt in that direction (PATH_NOISE); 0 beyond SWING_MAX.
+
+        All three are 0 where the root moved slower than IN_PLACE_SPEED over the first or the
+        last PATH_TIME seconds (a body in place has no path to turn with), and before that,
+        until the root has moved for MOVE_TIME at that speed on average since the start.
         """
         k = max(2, int(round(PATH_TIME * self.fps)))
         if not self._twist_sign or not history or len(self._root_xy) != 2:
-            return 0.0, 0.0
+            return 0.0, 0.0, 0.0
         turn = 0.0
         if len(history) > k:
             first = history[k][self._root_xy] - history[0][self._root_xy]
             last = history[-1][self._root_xy] - history[-1 - k][self._root_xy]
             slowest = IN_PLACE_SPEED * k / self.fps
             if min(np.linalg.norm(first), np.linalg.norm(last)) < slowest:
-                return 0.0, 0.0
+                return 0.0, 0.0, 0.0
             turn = wrap_angle(math.atan2(last[1], last[0]) - math.atan2(first[1], first[0]))
         else:  # no turn yet; but a walker from the start, or a body in place?
-            so_far = history[-1][self._root_xy] - history[0][self._root_xy]
+            first = history[-1][self._root_xy] - history[0][self._root_xy]
             steps = len(history) - 1
             if (
                 steps < max(2, round(MOVE_TIME * self.fps))
-                or np.linalg.norm(so_far) < IN_PLACE_SPEED * steps / self.fps
+                or np.linalg.norm(first) < IN_PLACE_SPEED * steps / self.fps
             ):
-                return 0.0, 0.0
+                return 0.0, 0.0, 0.0
+        yaw0 = float(history[0][self._dof_qadr[self._yaw_dof]])
+        swing = (yaw0 - math.atan2(first[1], first[0]) + math.pi / 2) % math.pi - math.pi / 2
+        if abs(swing) > SWING_MAX:  # not a walker's swing
+            swing = 0.0
+        else:  # less the doubt in the direction of the path (see PATH_NOISE)
+            doubt = math.atan2(PATH_NOISE, float(np.linalg.norm(first)))
+            swing = math.copysign(max(0.0, abs(swing) - doubt), swing)
         chest = self._chest_qadr
         off = wrap_angle(float(np.sum(q_t[chest]) - np.sum(history[0][chest])) - turn)
-        return turn, TWIST_SHARE * math.exp(-((off / TURN_FADE) ** 2))
+        return turn, TWIST_SHARE * math.exp(-((off / TURN_FADE) ** 2)), swing
 
     def mirror_mode(self, history: list, gait) -> tuple[str, float | None]:
         """How the far side follows the near one now: "half-period" (with the period, frames),

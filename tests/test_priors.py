@@ -8,7 +8,7 @@ import pytest
 
 from mjtrack.options import TrackOptions
 from mjtrack.params import resolve
-from mjtrack.priors import MOVE_TIME, PATH_TIME, TWIST_SHARE, PosePriors
+from mjtrack.priors import MOVE_TIME, PATH_NOISE, PATH_TIME, TWIST_SHARE, PosePriors
 from mjtrack.symmetry import IN_PLACE_SPEED
 
 FPS = 30.0
@@ -81,7 +81,9 @@ def test_a_swinging_pelvis_under_steady_legs_and_chest_meets_the_twist_prior(bod
     """The CMU walk's pelvis swings under a chest and legs that keep their heading. Held at
     their start values, the waist and hip twists would be pulled 40 degrees off the truth at
     the other end of the swing. Held about the heading, the true pose meets the coupled rows'
-    targets, which take TWIST_SHARE of the prior's weight."""
+    targets, which take TWIST_SHARE of the prior's weight; the rest holds the joint values at
+    the start's with the pelvis facing along its path, the middle of the swing (0 here), less
+    the doubt in the path's direction (PATH_NOISE over its length, 1.2 m/s for up to 1 s)."""
     poses = _swinging_walk(body_model)
     world = PosePriors(body_model, resolve(body_model, "full"), ON, fps=FPS)
     off = TrackOptions(twist_heading=False)
@@ -93,6 +95,9 @@ def test_a_swinging_pelvis_under_steady_legs_and_chest_meets_the_twist_prior(bod
             assert value == pytest.approx(target, abs=1e-9)
             share = weight / (weight + plain[name][2])
             assert share == pytest.approx(TWIST_SHARE)
+        doubt = math.atan2(PATH_NOISE, 1.2 * min(t, round(PATH_TIME * FPS)) / FPS)
+        for name, (_, target, _) in plain.items():  # (the whole swing, while in doubt)
+            assert abs(target) == pytest.approx(min(0.35, doubt), abs=1e-9), name
         coupled, plain = _twist_rows(joint, body_model, poses[: t + 1])
         assert coupled == {} and set(plain) == set(TWISTS)
         if t == 45:  # the swing's other end
@@ -109,12 +114,12 @@ def test_in_a_turn_the_twist_prior_lets_go_and_then_turns_with_the_body(body_mod
     yaws = [0.0] * 45 + [0.5 * math.pi * (1 - math.cos(math.pi * k / n)) / 2 for k in range(n)]
     history = _walk(body_model, yaws + [0.5 * math.pi] * 45, **twist)
     mid = 45 + n // 2
-    turn, share = priors.path_turn(history[: mid + 1], history[mid])
+    turn, share, _ = priors.path_turn(history[: mid + 1], history[mid])
     assert 0.1 < turn < 0.25 * math.pi and share < 0.5  # the path lags behind
     coupled, plain = _twist_rows(priors, body_model, history[: mid + 1])
     for name in TWISTS:
         assert coupled[name][2] < plain[name][2]  # mostly the joint value now
-    turn, share = priors.path_turn(history, history[-1])
+    turn, share, _ = priors.path_turn(history, history[-1])
     assert turn == pytest.approx(0.5 * math.pi, abs=1e-9) and share == pytest.approx(TWIST_SHARE)
     coupled, _ = _twist_rows(priors, body_model, history)
     for name, (value, target, _) in coupled.items():
@@ -129,8 +134,31 @@ def test_a_yaw_gone_astray_is_not_held_by_the_twist_prior(body_model):
     history = _walk(body_model, [0.0] * 40)
     for pose, k in zip(history[30:], range(10), strict=True):
         pose[body_model.model.jnt_qposadr[body_model.joint_id("root_yaw")]] = math.radians(3 * k)
-    _, share = priors.path_turn(history, history[-1])
+    _, share, _ = priors.path_turn(history, history[-1])
     assert share < 0.05
+
+
+@pytest.mark.parametrize(
+    ("direction", "swing"), [(0.0, 0.3), (math.pi, 0.3), (0.0, -0.3), (math.pi / 2, 0.0)]
+)
+def test_the_start_pelvis_is_turned_to_face_along_its_path(body_model, direction, swing):
+    """Walking forwards or backwards (direction 0 or pi from where the pelvis faces, less its
+    swing), the joint values held are the start's with the pelvis turned by ``swing`` to face
+    along the path, the chest and thighs keeping their headings, less the doubt in the
+    path's direction (PATH_NOISE over its first second's 1.2 m). Stepping sideways (pi/2) is
+    no swing: the start's values."""
+    priors = PosePriors(body_model, resolve(body_model, "full"), ON, fps=FPS)
+    start = {"waist_twist": 0.1, "left_hip_twist": -0.2, "right_hip_twist": 0.15}
+    yaw = 0.4
+    history = _walk(body_model, [yaw - swing + direction] * 40, **start)
+    for pose in history:  # the body keeps the start's yaw; its path goes ``direction``
+        pose[body_model.model.jnt_qposadr[body_model.joint_id("root_yaw")]] = yaw
+    _, plain = _twist_rows(priors, body_model, history)
+    turned = math.copysign(abs(swing) - math.atan2(PATH_NOISE, 1.2), swing) if swing else 0.0
+    for name in TWISTS:
+        sign = 1.0 if name != "right_hip_twist" else -1.0  # the right side's axes point down
+        held = start[name] + sign * turned  # yaw - turned + sign * held: the start's heading
+        assert plain[name][1] == pytest.approx(held, abs=1e-9), name
 
 
 @pytest.mark.parametrize("profile", ["stairs", "corner"])
