@@ -87,13 +87,15 @@ class TrackOptions:
         see keeps its aligned pose; real motion holds a twisted hip or an abducted arm) or
         "zero" (the neutral pose).
     twist_heading : bool
-        With ``pose_centre = "start"`` and the yaw and the twists estimated, half that prior
-        holds the waist's and the hips' twists in the world: the yaw plus each twist (the
-        chest's and each thigh's heading) at its start value, turned as the root's path turns,
-        so that the pelvis may swing under them as a walker's does (see
-        :mod:`mjtrack.priors`); not for a body in place (no path to turn with). False: all
-        of it at their joint values (the CMU walk 38.2 mm with it, 40.8 without; the CMU run
-        38.6 and 41.0; but the procedural walks, whose pelvis does not swing, a little worse).
+        With ``pose_centre = "start"`` and the yaw and the twists estimated, for a body that
+        moves from the start: half that prior holds the waist's and the hips' twists in the
+        world, the yaw plus each twist (the chest's and each thigh's heading) at its start
+        value turned as the root's path turns, so that the pelvis may swing under them as a
+        walker's does; the other half holds the twists at their start values with the pelvis
+        turned to face along its path (see :mod:`mjtrack.priors`). False: all of it at their
+        start values (the CMU walk 35.2 mm with it, 40.8 without; the CMU run 40.9 and 41.0,
+        with noise 37.1 and 42.5; the procedural walks, whose pelvis does not swing, a little
+        worse).
     symmetry, symmetry_sigma : float
         The prior that pulls hidden far-side limbs toward the near side's mirror image
         (lambda in grey levels, sigma in rad), weighted by how hidden the limb is; 0 for none.
