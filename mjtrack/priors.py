@@ -205,12 +205,13 @@ class PosePriors:
                 weight = (o.pose_prior / sigma) ** 2
                 target = 0.0 if centre is None else float(centre[self._dof_qadr[dof]])
                 sign = self._twist_sign.get(dof) if centre is not None else None
-                rows.append(dof)  # the joint value ((1 - share) of it for a heading twist)
-                # (a heading twist's with the start pose's pelvis facing along its path)
+                # The joint value; for a heading twist, (1 - share) of the weight, and the
+                # start's value with the pelvis turned by ``swing`` to face along its path.
+                rows.append(dof)
                 b.append(target if sign is None else target + sign * swing)
                 c.append(weight if sign is None else weight * (1.0 - share))
-                if sign is not None and share > 0:  # yaw + sign * twist: the heading of the
-                    # body it turns
+                if sign is not None and share > 0:
+                    # yaw + sign * twist: the heading of the body the twist turns
                     row = np.zeros(nv)
                     row[self._yaw_dof], row[dof] = 1.0, sign
                     L_twist.append(row)
