@@ -156,6 +156,7 @@ class PosePriors:
         self._yaw_dof = (
             int(m.jnt_dofadr[model.joint_id("root_yaw")]) if "root_yaw" in params.names else None
         )
+        self._yaw_qadr = self._dof_qadr[self._yaw_dof] if self._yaw_dof is not None else None
         # The sign of each heading twist's axis along the vertical: the world heading of the
         # body it turns is the root's yaw plus sign times the twist (the right side's axes
         # point down).
@@ -200,7 +201,6 @@ class PosePriors:
         if o.pose_prior > 0:
             centre = history[0] if o.pose_centre == "start" and history else None
             turn, share, swing = self.path_turn(history, q_t)
-            yaw_adr = self._dof_qadr[self._yaw_dof] if self._yaw_dof is not None else -1
             for dof, sigma in self._weak:
                 weight = (o.pose_prior / sigma) ** 2
                 target = 0.0 if centre is None else float(centre[self._dof_qadr[dof]])
@@ -215,14 +215,14 @@ class PosePriors:
                     row = np.zeros(nv)
                     row[self._yaw_dof], row[dof] = 1.0, sign
                     L_twist.append(row)
-                    b_twist.append(float(centre[yaw_adr]) + sign * target + turn)
+                    b_twist.append(float(centre[self._yaw_qadr]) + sign * target + turn)
                     c_twist.append(weight * share)
         axis = self.travel_axis(history) if o.heading > 0 else None
         if axis is not None:
             # The body faces along the way it goes (forwards or backwards), not across it.
-            yaw = float(q_t[self._dof_qadr[self._yaw_dof]])
+            yaw = float(q_t[self._yaw_qadr])
             rows.append(self._yaw_dof)
-            b.append(yaw + (axis - yaw + math.pi / 2) % math.pi - math.pi / 2)
+            b.append(yaw + wrap_axis(axis - yaw))
             c.append((o.heading / o.heading_sigma) ** 2)
         L_extra = L_twist
         b += b_twist
@@ -306,8 +306,7 @@ class PosePriors:
                 or np.linalg.norm(first) < IN_PLACE_SPEED * steps / self.fps
             ):
                 return 0.0, 0.0, 0.0
-        yaw0 = float(history[0][self._dof_qadr[self._yaw_dof]])
-        swing = (yaw0 - math.atan2(first[1], first[0]) + math.pi / 2) % math.pi - math.pi / 2
+        swing = wrap_axis(float(history[0][self._yaw_qadr]) - math.atan2(first[1], first[0]))
         if abs(swing) > SWING_MAX:  # not a walker's swing
             swing = 0.0
         else:  # less the doubt in the direction of the path (see PATH_NOISE)
@@ -391,3 +390,9 @@ class PosePriors:
 def wrap_angle(angle: float) -> float:
     """``angle`` (rad) within -pi to pi."""
     return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def wrap_axis(angle: float) -> float:
+    """``angle`` (rad) modulo pi, within -pi/2 to pi/2: the turn to the nearer end of an axis
+    (a body may go forwards or backwards along it)."""
+    return (angle + math.pi / 2) % math.pi - math.pi / 2
