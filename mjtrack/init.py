@@ -52,6 +52,15 @@ FIND_LIMBS = False
 #: fitted to a pose it cannot take; the run: 0.754 either way.
 RANGES = "bound"
 
+#: Weight of the keypoint rows that init writes where MediaPipe's keypoints are used
+#: (TrackOptions.keypoints). At the default 0.3 the shared run's near arm, overlapped by the
+#: far arm's mirror image, straightened 50 pixels away from its confident wrist keypoint.
+#: Mean (min) IoU over three runs each (contour 0.29, 0.3, 0.31: the result of one run shifts
+#: by 0.01 or so with any small change): the run 0.738 (0.640) at 0.3, 0.755 (0.667) at 1,
+#: 0.761 (0.687) at 3, its near wrist 31 -> 6 pixels from its keypoint (median); the walk
+#: 0.816 (0.693), 0.815 (0.713) and 0.817 (0.713).
+KEYPOINTS = 3.0
+
 #: The person's height in pixels that init has the frames tracked at (``[track] work_size``):
 #: the silhouette is only as exact as its pixels. On the shared 720p walk (the person 400 px
 #: tall) tracking at 640 wide (200 px) gives mean IoU 0.777, at 960 0.785, at full size 0.811,
@@ -193,6 +202,7 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
         "track": {"params": "full", "start": int(frame), "direction": "both", "silhouette": 1.0,
                   "refine": REFINE, "heading": HEADING, "anchor_squeeze": ANCHOR_SQUEEZE,
                   "find_limbs": FIND_LIMBS, "ranges": RANGES,
+                  **({"keypoints": KEYPOINTS} if keypoints == "mediapipe" else {}),
                   "work_size": work_size(W, H, bottom - top)},
         "pose": {k: round(v, 3) for k, v in model.named(q, degrees=True).items()},
     }  # fmt: skip

@@ -161,7 +161,8 @@ class TrackOptions:
         misfit in pixels times ``silhouette_gain``); 0 for none. The detector's keypoints
         miss by 2-7 pixels, so a high weight costs where the brightness says more: on a
         synthetic walk (MediaPipe on the rendered body, 320x240) 0, 0.3 and 1 give 11.3, 13.7
-        and 23.6 mm; on the shared run clip the silhouette IoU is 0.734, 0.756 and 0.757.
+        and 23.6 mm. ``mjtrack init`` writes 3 for real video (``mjtrack.init.KEYPOINTS``): a
+        runner's near arm overlapped by the far one's mirror image is held to its keypoints.
     refine : int
         With silhouette rows on: passes (0 to 2, at steps of 3 degrees and 1 cm, then half
         that) of the silhouette refinement after each frame's solve (see

@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from mjtrack import init
 from mjtrack.cli import main
 from mjtrack.settings import tomllib
 from mjtrack.synth import synthesise
@@ -42,6 +43,9 @@ def test_init_finds_the_person_and_fits_the_start_pose(tmp_path, capsys):
     assert s["track"]["find_limbs"] is False  # a real print shows less steadily
     assert s["track"]["ranges"] == "bound"  # steps within the joint ranges
     assert s["track"]["work_size"] == 0  # a small person is tracked at the frames' own size
+    # the keypoint rows' weight, where there are keypoints
+    detector = s["sequence"].get("keypoints") == "mediapipe"
+    assert s["track"].get("keypoints") == (init.KEYPOINTS if detector else None)
     assert list((seq).glob("init_*.png"))
     # The settings it wrote are a valid sequence to track.
     assert main(["run", str(seq), "-q", "--direction", "forward"]) == 0
