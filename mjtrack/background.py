@@ -190,6 +190,15 @@ class SilhouetteScores:
     iou: np.ndarray
     view: np.ndarray
 
+    def csv(self) -> str:
+        """One line per frame: ``frame,iou,view`` (view: "in", "partly" or "out")."""
+        names = {IN_VIEW: "in", PARTLY_IN_VIEW: "partly", OUT_OF_VIEW: "out"}
+        lines = ["frame,iou,view"] + [
+            f"{int(f)},{u:.4f},{names[int(v)]}"
+            for f, u, v in zip(self.frames, self.iou, self.view, strict=True)
+        ]
+        return "\n".join(lines) + "\n"
+
     def summary(self) -> str:
         """What ``mjtrack iou`` prints."""
         lines = []

@@ -184,6 +184,8 @@ def _parser() -> argparse.ArgumentParser:
     io_.add_argument("--foreground", choices=("background", "person"), default=None,
                      help="the person's pixels to compare with (default: the settings' "
                      "[sequence] foreground)")  # fmt: skip
+    io_.add_argument("--csv", type=Path, default=None,
+                     help="also write each frame's IoU and view to this CSV file")  # fmt: skip
     quiet(io_)
 
     x = sub.add_parser("export", help="write a result as BVH or CSV")
@@ -488,11 +490,18 @@ def _iou(args) -> int:
     from .sequence import Sequence
 
     res = load_npz(args.result, "result")
+    if args.csv is not None and not args.csv.parent.is_dir():  # (before the work)
+        raise MjtrackError(f"{args.csv}: the folder {args.csv.parent} does not exist")
     bar = Progress("iou", len(res["frames"]), _stream(args))
     seq = Sequence(args.seq, foreground=args.foreground)
     scores = silhouette_iou(seq, res, progress=bar.update)
     bar.close()
     print(scores.summary())
+    if args.csv is not None:
+        from .io import write_text
+
+        write_text(args.csv, scores.csv())
+        print(f"wrote {args.csv} ({len(scores.frames)} frames)")
     return 0
 
 

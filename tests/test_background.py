@@ -90,8 +90,19 @@ def test_silhouette_iou_of_a_fixed_camera_sequence(tmp_path, capsys):
     from mjtrack.run import write_result
 
     write_result(tmp_path / "r.npz", arrays)
-    assert main(["iou", str(seq_dir), str(tmp_path / "r.npz"), "-q"]) == 0
+    csv_path = tmp_path / "iou.csv"
+    assert main(["iou", str(seq_dir), str(tmp_path / "r.npz"), "-q", "--csv", str(csv_path)]) == 0
     assert "silhouette IoU" in capsys.readouterr().out
+    # the per-frame CSV holds what the summary was taken from
+    lines = csv_path.read_text().splitlines()
+    assert lines[0] == "frame,iou,view" and len(lines) == 41
+    rows = [line.split(",") for line in lines[1:]]
+    assert [int(r[0]) for r in rows] == list(range(40)) and {r[2] for r in rows} == {"in"}
+    np.testing.assert_allclose([float(r[1]) for r in rows], tracked, atol=1e-4)
+    assert main(["iou", str(seq_dir), str(tmp_path / "r.npz"), "-q",
+                 "--csv", str(tmp_path / "no" / "iou.csv")]) == 2  # fmt: skip
+    out = capsys.readouterr()
+    assert "does not exist" in out.err and "silhouette IoU" not in out.out  # checked first
 
 
 def test_silhouette_rows_pull_a_misaligned_start_back(tmp_path):
