@@ -485,21 +485,20 @@ def _init(args) -> int:
 
 def _iou(args) -> int:
     from .background import silhouette_iou
+    from .io import check_folder, write_text
     from .progress import Progress
     from .result import load_npz
     from .sequence import Sequence
 
     res = load_npz(args.result, "result")
-    if args.csv is not None and not args.csv.parent.is_dir():  # (before the work)
-        raise MjtrackError(f"{args.csv}: the folder {args.csv.parent} does not exist")
+    if args.csv is not None:
+        check_folder(args.csv)  # before the work
     bar = Progress("iou", len(res["frames"]), _stream(args))
     seq = Sequence(args.seq, foreground=args.foreground)
     scores = silhouette_iou(seq, res, progress=bar.update)
     bar.close()
     print(scores.summary())
     if args.csv is not None:
-        from .io import write_text
-
         write_text(args.csv, scores.csv())
         print(f"wrote {args.csv} ({len(scores.frames)} frames)")
     return 0

@@ -12,12 +12,19 @@ import numpy as np
 from .errors import MjtrackError
 
 
-@contextlib.contextmanager
-def atomic_path(path: str | Path, suffix: str = ""):
-    """Yield a temporary path beside ``path``; on success it replaces ``path``, else vanishes."""
+def check_folder(path: str | Path) -> Path:
+    """``path`` as a Path, once its folder is known to exist (an output's check before the
+    work that makes it)."""
     path = Path(path)
     if path.parent and not path.parent.exists():
         raise MjtrackError(f"{path}: the folder {path.parent} does not exist")
+    return path
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path, suffix: str = ""):
+    """Yield a temporary path beside ``path``; on success it replaces ``path``, else vanishes."""
+    path = check_folder(path)
     fd, tmp = tempfile.mkstemp(
         prefix=f".{path.name}.", suffix=suffix or path.suffix, dir=path.parent
     )
