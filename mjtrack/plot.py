@@ -1,4 +1,5 @@
-"""``mjtrack plot``: the tracked series, the residual and the condition number (matplotlib)."""
+"""``mjtrack plot``: the tracked series, the residual, the condition number and the image's
+support of the model (matplotlib)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ from .model import HINGE, BodyModel
 
 def plot_result(result: dict, out: str | Path, *, truth: dict | None = None,
                 width: int = 1200, height: int = 900) -> None:  # fmt: skip
-    """Write a PNG of joint angles, root path, residual and condition number over time.
+    """Write a PNG of joint angles, root path, residual, condition number and support over
+    time; frames tracked "degraded" are marked orange, "lost" red.
 
     Parameters
     ----------
@@ -38,8 +40,8 @@ def plot_result(result: dict, out: str | Path, *, truth: dict | None = None,
         n for n in model.joint_names if n in params and m.jnt_type[model.joint_id(n)] == HINGE
     ]
     dpi = 100
-    fig, axes = plt.subplots(4, 1, figsize=(width / dpi, height / dpi), dpi=dpi, sharex=True,
-                             gridspec_kw={"height_ratios": [3, 2, 1, 1]})  # fmt: skip
+    fig, axes = plt.subplots(5, 1, figsize=(width / dpi, height / dpi), dpi=dpi, sharex=True,
+                             gridspec_kw={"height_ratios": [3, 2, 1, 1, 1]})  # fmt: skip
     truth_at = None
     if truth is not None:
         common, ri, ti = np.intersect1d(frames, truth["frames"], return_indices=True)
@@ -68,14 +70,24 @@ def plot_result(result: dict, out: str | Path, *, truth: dict | None = None,
     axes[2].plot(t, result["residual"], color="k", lw=1)
     axes[2].set_ylabel("residual (grey)")
     cond = np.where(np.isfinite(result["cond"]), result["cond"], np.nan)
-    axes[3].semilogy(t, cond, color="tab:red", lw=1)
+    finite = cond[np.isfinite(cond)]
+    narrow = finite.size and finite.max() < 10 * finite.min()  # within a decade: no log axis
+    (axes[3].plot if narrow else axes[3].semilogy)(t, cond, color="tab:red", lw=1)
     axes[3].set_ylabel("condition no.")
-    axes[3].set_xlabel("time (s)")
-    lost = np.asarray(result["status"]) != "ok"
+    # How well the image supports the model (FrameLog.support): the silhouette IoU where the
+    # person's pixels are known, else the start frame's print correlation; none where lost
+    # (a model gone out of view with the person "fits" an empty mask).
+    status = np.asarray(result["status"])
+    support = np.where(status == "lost", np.nan, np.asarray(result["support"], dtype=float))
+    axes[4].plot(t, support, color="tab:green", lw=1)
+    axes[4].set_ylim(0.0, 1.05)
+    axes[4].set_ylabel("support")
+    axes[4].set_xlabel("time (s)")
     for ax in axes:
         ax.grid(alpha=0.3)
-        for tt in t[lost]:
-            ax.axvline(tt, color="orange", alpha=0.15, lw=2)
+        for name, colour in (("degraded", "orange"), ("lost", "red")):
+            for tt in t[status == name]:
+                ax.axvline(tt, color=colour, alpha=0.15, lw=2)
     fig.tight_layout()
     with atomic_path(out, ".png") as tmp:
         fig.savefig(tmp, dpi=dpi, format="png")

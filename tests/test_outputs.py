@@ -135,6 +135,14 @@ def test_plot_and_overlay_sheet_have_the_stated_size(tracked, tmp_path):
     assert main(["plot", str(result_path), "-o", str(plot), "--truth", str(seq / "truth.npz"),
                  "--size", "800x600"]) == 0  # fmt: skip
     assert cv2.imread(str(plot)).shape == (600, 800, 3)
+    # The per-frame support is drawn: a result whose support differs plots differently.
+    from mjtrack.plot import plot_result
+
+    res = load_npz(result_path, "result")
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    plot_result(res, a, width=800, height=600)
+    plot_result({**res, "support": 1.0 - np.asarray(res["support"])}, b, width=800, height=600)
+    assert (cv2.imread(str(a)) != cv2.imread(str(b))).any()
     sheet = tmp_path / "sheet.png"
     video = tmp_path / "overlay.mp4"
     assert main(["overlay", str(seq), "--result", str(result_path), "-o", str(video),
