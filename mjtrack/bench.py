@@ -29,7 +29,7 @@ import numpy as np
 from .evaluate import evaluate
 from .motions import MOTIONS
 from .options import STAGES
-from .result import load_npz
+from .result import load_npz, throughput
 from .run import run_sequence
 from .sequence import Sequence
 from .synth import synthesise
@@ -48,7 +48,7 @@ COMPARISONS = {
     "backward (6.3)": ({}, "backward"),
 }
 FIGURES = ["params", "frames", "joint RMSE (deg)", "MPJPE (mm)", "of it in depth (mm)",
-           "root (mm)", "past 10 deg", "fps"] + [f"{s} (ms)" for s in STAGES]  # fmt: skip
+           "root (mm)", "past 10 deg", "fps (median)", "fps (all)"] + [f"{s} (ms)" for s in STAGES]  # fmt: skip
 
 
 def default_clips() -> list[tuple[Path, Path | None]]:
@@ -86,6 +86,7 @@ def measure(seq_dir: Path, params: str, *, options=None, direction=None, start=N
         "root": ev.root_error,
         "past": len(ev.past_bound),
         "fps": 1000 / np.median(ms) if len(ms) else float("nan"),
+        "fps_all": throughput(ms),
         "stages": np.median(res.arrays["stage_ms"][1:], axis=0),
         "wall": wall,
     }
@@ -97,7 +98,7 @@ def measure_seeds(seq_dirs: list[Path], params: str, **kw) -> dict:
     ms = [measure(d, params, **kw) for d in seq_dirs]
     out = {
         k: float(np.mean([m[k] for m in ms]))
-        for k in ("joint", "mpjpe", "depth", "root", "past", "fps", "wall")
+        for k in ("joint", "mpjpe", "depth", "root", "past", "fps", "fps_all", "wall")
     }
     out["params"], out["frames"] = ms[0]["params"], ms[0]["frames"]
     out["stages"] = np.mean([m["stages"] for m in ms], axis=0)
@@ -113,7 +114,7 @@ def _fmt(value: float, digits: int) -> str:
 def _row(name, size, condition, m) -> list:
     one = len(m["mpjpe_seeds"]) == 1  # (several: past 10 deg is a mean, and each MPJPE follows)
     row = [name, size, condition, m["params"], m["frames"], _fmt(m["joint"], 2), _fmt(m["mpjpe"], 1),
-           _fmt(m["depth"], 1), _fmt(m["root"], 1), int(m["past"]) if one else _fmt(m["past"], 1), _fmt(m["fps"], 0)]  # fmt: skip
+           _fmt(m["depth"], 1), _fmt(m["root"], 1), int(m["past"]) if one else _fmt(m["past"], 1), _fmt(m["fps"], 0), _fmt(m["fps_all"], 0)]  # fmt: skip
     row += [_fmt(v, 2) for v in m["stages"]]
     if not one:
         row.append("/".join(_fmt(v, 1) for v in m["mpjpe_seeds"]))

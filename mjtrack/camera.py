@@ -108,7 +108,10 @@ class Camera:
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """World points (N, 3), m, to pixel coordinates (N, 2); NaN behind the camera."""
-        pc = self.to_camera(points)
+        return self.image_of(self.to_camera(points))
+
+    def image_of(self, pc: np.ndarray) -> np.ndarray:
+        """Camera coordinates (N, 3), m, to pixel coordinates (N, 2); NaN behind the camera."""
         z = pc[:, 2:3]
         with np.errstate(divide="ignore", invalid="ignore"):
             uv = self.focal * pc[:, :2] / z + np.asarray(self.centre)

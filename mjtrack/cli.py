@@ -286,6 +286,8 @@ def _track(seq_path: Path, out: Path, *, stream=None, overrides=None, **kw):
 
 
 def _summary(res) -> str:
+    from .result import throughput
+
     a = res.arrays
     ms = a["ms"][1:]
     status = a["status"]
@@ -295,7 +297,8 @@ def _summary(res) -> str:
     lines = [
         f"frames tracked       {len(a['frames'])} ({', '.join(f'{v} {k}' for k, v in counts.items())})",
         f"parameters           {len(a['param_names'])}: {', '.join(a['param_names'])}",
-        f"speed                {1000 / np.median(ms):.1f} frames/s (median {np.median(ms):.1f} ms/frame)"
+        f"speed                {1000 / np.median(ms):.1f} frames/s (median {np.median(ms):.1f} ms/frame),"
+        f" {throughput(ms):.1f} over all frames (slowest {np.max(ms):.0f} ms)"
         if len(ms)
         else "speed                -",
         "stages (median ms)   "

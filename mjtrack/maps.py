@@ -122,7 +122,7 @@ class RaycastMaps:
         j = np.round((np.nan_to_num(uv[:, 0], nan=-1e9) - u0) / stride)
         i = np.round((np.nan_to_num(uv[:, 1], nan=-1e9) - v0) / stride)
         inside = np.flatnonzero((i >= 0) & (i < h) & (j >= 0) & (j < w))
-        cells, back = np.unique(i[inside] * w + j[inside], return_inverse=True)
+        cells, back = np.unique((i[inside] * w + j[inside]).astype(np.int64), return_inverse=True)
         pixels = np.stack([u0 + cells % w * stride, v0 + cells // w * stride], axis=1)
         cell_body, cell_depth = self._cast(data, camera, pixels.astype(float))
         body[inside], depth[inside] = cell_body[back], cell_depth[back]

@@ -180,3 +180,11 @@ def load_npz(path: str | Path, kind: str) -> dict:
 def model_of(data: dict) -> BodyModel:
     """The body model stored in a result or truth file."""
     return BodyModel(str(data["model_xml"]), source="model_xml of the file")
+
+
+def throughput(ms: np.ndarray) -> float:
+    """Frames per second over all the frames tracked (``ms``: (T,) each frame's time, ms),
+    the slow ones included: the frames that search for a lost leg or knee, or start from a
+    grid, take ten times a median frame's time, and a median hides them."""
+    total = float(np.sum(ms))
+    return 1000 * len(ms) / total if total > 0 else float("nan")

@@ -931,8 +931,8 @@ class Tracker:
         """The pixels (N, 2) and camera depths (N,), m, of ``points`` (at ``world`` (N, 3), m),
         and whether the camera sees each (N,) bool: the maps there (``lookup``: pixels to body
         ids and depths) show its body within ``anchor_depth_tol`` of its depth."""
-        uv = camera.project(world)
-        z = camera.to_camera(world)[:, 2]
+        pc = camera.to_camera(world)
+        uv, z = camera.image_of(pc), pc[:, 2]
         seen_body, seen_depth = lookup(uv)
         ok = seen_body == points.bodies
         ok &= np.abs(seen_depth - z) < self.options.anchor_depth_tol
@@ -1148,18 +1148,18 @@ class Tracker:
             total += it
         return cur, total
 
-    def _print_match(self, q: np.ndarray, rows: np.ndarray, camera: Camera, stack, ref_values):
-        """How well frame t+1 (``stack``, smoothed) shows the start frame's print of the anchor
-        points ``rows`` (of ``self._ref``) at pose ``q``: their normalised cross-correlation
-        over the points the camera sees there, and how many it sees."""
+    def _print_match(self, q: np.ndarray, ref: _Samples, camera: Camera, stack, values):
+        """How well frame t+1 (``stack``, smoothed) shows the start frame's print ``values``
+        (N,) of the anchor points ``ref`` (a subset of ``self._ref``) at pose ``q``: their
+        normalised cross-correlation over the points the camera sees there, and how many it
+        sees."""
         d = self.model.kinematics(q, self._data_w)
-        ref = self._ref.subset(rows)
         world = ref.posed(d)[0]
         uv, _, ok = self._seen_points(ref, world, camera, lambda px: self._seen_at(d, camera, px))
         n = int(ok.sum())
         if n < REACQUIRE_POINTS:
             return -1.0, n
-        a = ref_values[rows][ok]
+        a = values[ok]
         b = bilinear(stack, uv[ok])[0][:, 0]
         a, b = a - a.mean(), b - b.mean()
         return float(np.sum(a * b) / (np.sqrt(np.sum(a * a) * np.sum(b * b)) + 1e-9)), n
@@ -1200,13 +1200,14 @@ class Tracker:
             rows = np.flatnonzero(np.isin(self._ref.bodies, bodies))
             if len(rows) < REACQUIRE_POINTS:  # the start frame hardly showed it
                 continue
+            ref, values = self._ref.subset(rows), ref_values[rows]
             scores = []
             for off in grid:
                 trial = vel.copy()
                 trial[i] += off
                 q = self._moved(p.q_t, trial)
                 self.model.clip_to_range(q)
-                scores.append(self._print_match(q, rows, p.cam1, lvr.stack1, ref_values)[0])
+                scores.append(self._print_match(q, ref, p.cam1, lvr.stack1, values)[0])
             # The print's correlation peaks sharply: a step or so off is the solve's to mend.
             scores = np.array(scores)
             near = np.abs(grid) <= 1.5 * REACQUIRE_STEP
@@ -1294,13 +1295,15 @@ class Tracker:
         jnts = [int(m.dof_jntid[self.params._dofs[i]]) for i in pair]
         lo, hi = m.jnt_range[jnts, 0], m.jnt_range[jnts, 1]
         base = p.q_t[m.jnt_qposadr[jnts]]  # (hinges: a step moves them by vel)
+        ref = self._ref.subset(rows)
+        values = {sigma: v[rows] for sigma, v in values.items()}
 
         def match(angles, lv: _Level) -> tuple[float, int]:
             trial = vel.copy()
             if angles is not None:
                 trial[list(pair)] = np.asarray(angles) - base
             q = self._moved(p.q_t, trial)
-            return self._print_match(q, rows, p.cam1, lv.stack1, values[lv.sigma])
+            return self._print_match(q, ref, p.cam1, lv.stack1, values[lv.sigma])
 
         def score(a: float, b: float, lv: _Level = coarse) -> tuple[float, float, float]:
             ncc, n = match((a, b), lv)

@@ -3,6 +3,7 @@
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from mjtrack.cli import main
@@ -39,7 +40,7 @@ def test_synth_run_eval_overlay(tmp_path, capsys):
         "right_hip_flex",
         "right_knee",
     ]
-    assert "frames/s" in out and "stages" in out
+    assert "frames/s" in out and "over all frames" in out and "stages" in out
 
     status, out, _ = run_cli(capsys, "eval", tmp_path / "r.npz", seq / "truth.npz")
     assert status == 0 and "joint RMSE" in out and "MPJPE" in out and "past 10" in out
@@ -139,6 +140,18 @@ def test_bench_prints_and_writes_its_table(tmp_path, capsys):
         cells = [c.strip() for c in r.split("|")[1:-1]]
         assert all(c.replace(".", "").isdigit() for c in cells[3:]), cells
         assert float(cells[7]) <= float(cells[6])  # MPJPE's part in depth, of MPJPE
+    header = next(line for line in out.splitlines() if "fps (median)" in line)
+    names = [c.strip() for c in header.split("|")[1:-1]]
+    assert names[names.index("fps (median)") + 1] == "fps (all)"
+
+
+def test_throughput_counts_the_slow_frames():
+    from mjtrack.result import throughput
+
+    # nine 10 ms frames and one that searched for a second: 10 frames in 1.09 s, where the
+    # median frame says 100 frames/s
+    assert throughput(np.array([10.0] * 9 + [1000.0])) == pytest.approx(10 / 1.09)
+    assert np.isnan(throughput(np.zeros(0)))
 
 
 def test_bench_over_several_seeds_gives_their_means(tmp_path, capsys):
@@ -195,7 +208,8 @@ def test_bench_set_lies_under_each_comparisons_own_settings(tmp_path, monkeypatc
 
     def measured(seqs, params, **kw):
         calls.append(kw)
-        return {"joint": 1.0, "mpjpe": 1.0, "depth": 1.0, "root": 1.0, "past": 0, "fps": 1.0, "wall": 0.0,
+        return {"joint": 1.0, "mpjpe": 1.0, "depth": 1.0, "root": 1.0, "past": 0, "fps": 1.0, "fps_all": 1.0,
+                "wall": 0.0,
                 "params": 27, "frames": 4, "stages": [0.0] * 4, "mpjpe_seeds": [1.0]}  # fmt: skip
 
     monkeypatch.setattr(bench, "measure_seeds", measured)
