@@ -8,6 +8,11 @@ import dataclasses
 STATUSES = ("ok", "degraded", "lost")
 #: The named stages of a frame (see mjtrack.tracker), timed in FrameLog.stages.
 STAGES = ("maps", "image", "solve", "integrate")
+#: The finest smoothing sigma, pixels (TrackOptions.fine_sigma), and half of it where at most
+#: FEW_PARAMS parameters are estimated (the paper's profiles have 6 or 7).
+FINE_SIGMA = 1.0
+FINE_SIGMA_FEW = 0.5
+FEW_PARAMS = 9
 
 
 @dataclasses.dataclass(frozen=True)
@@ -23,8 +28,15 @@ class TrackOptions:
     coarse_fraction : float
         The coarsest smoothing sigma as a fraction of the limbs' width in pixels (METHOD.md: keep
         it below a third).
-    fine_sigma : float
-        The finest smoothing sigma, pixels.
+    fine_sigma : float or None
+        The finest smoothing sigma, pixels. None (the default): FINE_SIGMA_FEW (half a pixel)
+        where at most FEW_PARAMS parameters are estimated, as in the paper's profiles, else
+        FINE_SIGMA (a pixel). With few parameters, each one well seen, the sharper scale pins
+        them more exactly: the corner walk at 320x240 (7 parameters, seeds 0-3) drifted 0.3
+        m in depth after its turn on three seeds, and goes 15.8/82.8/325.3/93.0 ->
+        14.5/44.5/75.4/16.3 mm, the other paper-profile runs 10-50% lower. With the full
+        profile it is not kept: the hidden far legs of the synthetic stairs and walks are
+        lost more often (41 runs: 747 -> over 1000 mm), though the motion capture clips gain.
     coarse_stride : int
         Each coarser scale uses every n-th row of the next finer one (its blurred neighbours
         say the same): 1 uses all rows at every scale.
@@ -201,7 +213,7 @@ class TrackOptions:
     samples: int = 2000
     levels: int = 3
     coarse_fraction: float = 0.3
-    fine_sigma: float = 1.0
+    fine_sigma: float | None = None
     coarse_stride: int = 1
     iterations: int = 8
     tolerance: float = 1e-3

@@ -34,7 +34,7 @@ from .images import bilinear, smoothed_stack
 from .jacobian import brightness_rows, group_rows, group_slices, point_jacobians
 from .maps import MovedMaps, RaycastMaps, near_occluder, projected_areas, surface_normals
 from .model import BodyModel
-from .options import STAGES, FrameLog, TrackOptions
+from .options import FEW_PARAMS, FINE_SIGMA, FINE_SIGMA_FEW, STAGES, FrameLog, TrackOptions
 from .params import ParamSet
 from .person import SEEN as KEYPOINT_SEEN  # (a detector keypoint counts from this confidence)
 from .priors import PosePriors, wrap_angle
@@ -331,6 +331,9 @@ class Tracker:
         self._last_maps = None
         self.sigma = np.where(params.angular, o.sigma_rot, o.sigma_trans)
         self._radius = self._limb_radius()
+        self.fine_sigma = o.fine_sigma
+        if self.fine_sigma is None:
+            self.fine_sigma = FINE_SIGMA_FEW if len(params) <= FEW_PARAMS else FINE_SIGMA
         m = model.model
         self.priors = PosePriors(model, params, o, fps)
         pelvis = int(model.body_ids[0])
@@ -972,10 +975,10 @@ class Tracker:
     def _sigmas(self, camera: Camera, depth: float) -> list[float]:
         o = self.options
         width_px = camera.focal * 2 * self._radius / max(depth, 1e-3)
-        coarse = max(o.coarse_fraction * width_px, o.fine_sigma)
+        coarse = max(o.coarse_fraction * width_px, self.fine_sigma)
         if o.levels <= 1:
-            return [o.fine_sigma]
-        ratio = (o.fine_sigma / coarse) ** (1 / (o.levels - 1))
+            return [self.fine_sigma]
+        ratio = (self.fine_sigma / coarse) ** (1 / (o.levels - 1))
         sig = [coarse * ratio**i for i in range(o.levels)]
         # Quantise so consecutive frames share smoothed images.
         return [round(s * 4) / 4 for s in sig]

@@ -546,3 +546,17 @@ def test_a_start_pose_below_z_0_lowers_the_floor(body_model):
     tracker._history += [q.copy()] * 3
     h, _ = tracker._floor_rows(body_model.kinematics(q), pset.basis(body_model, q))
     assert h.min() == pytest.approx(0.01)  # the slack, as for feet on the floor
+
+
+def test_few_parameters_are_solved_at_a_sharper_finest_scale(body_model, scene):
+    # The paper's profiles (6 or 7 parameters) end at half a pixel, the full profile at one,
+    # and a setting overrides both.
+    walk, full = resolve(body_model, "walk", side="right"), resolve(body_model, "full")
+    assert Tracker(body_model, walk).fine_sigma == 0.5
+    assert Tracker(body_model, full).fine_sigma == 1.0
+    assert Tracker(body_model, walk, options=TrackOptions(fine_sigma=0.8)).fine_sigma == 0.8
+    # ... and the sharper scale recovers a known motion more exactly.
+    errs = errors_by_options(
+        body_model, scene, MOTION, {"auto": {}, "one pixel": {"fine_sigma": 1.0}}
+    )
+    assert errs["auto"] < errs["one pixel"], errs
