@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from .errors import MjtrackError
-from .model import HINGE, BodyModel
+from .model import BALL, HINGE, BodyModel
 
 #: A frame counts as past the bound when an estimated joint is off by more than this, degrees.
 LOST_DEGREES = 10.0
@@ -86,6 +86,21 @@ class Evaluation:
         return "\n".join(lines)
 
 
+def _site_joints(model: BodyModel, site: int) -> set[str]:
+    """The joints that move a site: those of its body and the bodies above it, less its own
+    body's rotations about the site itself (an ankle site turns with the foot, but stays)."""
+    m = model.model
+    body = int(m.site_bodyid[site])
+    own = range(m.body_jntadr[body], m.body_jntadr[body] + m.body_jntnum[body])
+    names = {
+        model.joint_names[j]
+        for j in own
+        if int(m.jnt_type[j]) not in (HINGE, BALL)
+        or not np.allclose(m.jnt_pos[j], m.site_pos[site])
+    }
+    return names | _chain_joints(model, int(m.body_parentid[body]))
+
+
 def _chain_joints(model: BodyModel, body: int) -> set[str]:
     m = model.model
     names = set()
@@ -138,7 +153,7 @@ def evaluate(model: BodyModel, result: dict, truth: dict) -> Evaluation:
     keep = [
         i
         for i, s in enumerate(model.keypoint_ids)
-        if (_chain_joints(model, int(m.site_bodyid[s])) & moving) <= params
+        if (_site_joints(model, int(s)) & moving) <= params
     ]
     kp = np.stack([model.keypoints(x) for x in q])[:, keep]
     kpt = truth["keypoints"][ti][:, keep]

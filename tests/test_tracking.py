@@ -167,3 +167,21 @@ def test_eval_splits_the_keypoint_error_into_image_plane_and_depth(body_model):
     del result["camera_rot"]
     ev = evaluate(body_model, result, truth)
     assert np.isnan(ev.mpjpe_depth) and "depth" not in ev.summary()
+
+
+def test_eval_counts_a_keypoint_that_its_own_joint_only_turns(body_model):
+    # The ankle site sits on the ankle's axis: the foot turns about it, it stays. With the
+    # hip and the knee estimated and the ankle moving untracked, the ankle keypoint counts
+    # (its error is the knee's).
+    names = list(body_model.joint_names)
+    qt = np.stack([body_model.qpos_from_named({"root_z": 0.9, "right_knee": 0.1 * f,
+                                               "right_ankle": 0.05 * f}) for f in range(5)])  # fmt: skip
+    truth = {"joint_names": np.array(names), "frames": np.arange(5), "qpos": qt,
+             "keypoints": np.stack([body_model.keypoints(q) for q in qt])}  # fmt: skip
+    q = qt.copy()
+    q[:, body_model.model.jnt_qposadr[body_model.joint_id("right_knee")]] += 0.1
+    result = {"joint_names": np.array(names), "frames": np.arange(5), "qpos": q,
+              "param_names": np.array(["root_z", "right_hip_flex", "right_knee"])}  # fmt: skip
+    ev = evaluate(body_model, result, truth)
+    assert "right_ankle" in ev.keypoints and "right_knee" in ev.keypoints
+    assert ev.per_keypoint["right_ankle"] > 10 and ev.per_keypoint["right_knee"] < 1e-6
