@@ -34,9 +34,11 @@ class TrackOptions:
         FINE_SIGMA (a pixel). With few parameters, each one well seen, the sharper scale pins
         them more exactly: the corner walk at 320x240 (7 parameters, seeds 0-3) drifted 0.3
         m in depth after its turn on three seeds, and goes 15.8/82.8/325.3/93.0 ->
-        14.5/44.5/75.4/16.3 mm, the other paper-profile runs 10-50% lower. With the full
-        profile it is not kept: the hidden far legs of the synthetic stairs and walks are
-        lost more often (41 runs: 747 -> over 1000 mm), though the motion capture clips gain.
+        14.5/44.5/75.4/16.3 mm, and most other paper-profile runs go 10-50% lower (the corner
+        at 640x480 over its four seeds 43.1 -> 35.0 mm, two of them a little higher). With
+        the full profile it is not kept: the hidden far legs of the synthetic stairs and walks
+        are lost more often (41 runs: 747 -> 1106 mm; with a fourth scale kept at a pixel,
+        the stairs at 640x480 lose a run of 755 mm), though the motion capture clips gain.
     coarse_stride : int
         Each coarser scale uses every n-th row of the next finer one (its blurred neighbours
         say the same): 1 uses all rows at every scale.
