@@ -1321,9 +1321,10 @@ class Tracker:
         now, n = match(None, coarse)
         if n < need or now >= LIMB_LOST:
             return None, "on"
-        # How well the finest scale shows the print near the current pose. Where it shows it
-        # better than 1 - LIMB_GAIN, no pose can show it LIMB_GAIN better (a correlation is at
-        # most 1): the search could only keep the leg, so it is not made.
+        # How well the finest scale shows the print near the current pose (which may be a
+        # little off only). Where it shows it better than 1 - LIMB_GAIN, no pose can show it
+        # LIMB_GAIN better (a correlation is at most 1): the search could only keep the leg,
+        # so it is not made.
         step = LIMB_STEP / 9
         fine_now = around(score(*(base + vel[list(pair)]), fine), step, fine)[0]
         if fine_now + LIMB_GAIN > 1.0:
@@ -1331,8 +1332,7 @@ class Tracker:
         grid = [np.arange(lo[k], hi[k] + 1e-9, LIMB_STEP) for k in range(2)]
         ranked = sorted((score(a, b) for a in grid[0] for b in grid[1]), reverse=True)
         # The few best at the coarsest scale, each refined there and then at the finest,
-        # where the print's correlation peaks sharply (as around the current pose, which may
-        # be a little off only).
+        # where the print's correlation peaks sharply.
         best = max(around(score(*around(c, LIMB_STEP / 3)[1:], fine), step, fine)
                    for c in ranked[:LIMB_CANDIDATES])  # fmt: skip
         if best[0] >= max(LIMB_FOUND, fine_now + LIMB_GAIN):

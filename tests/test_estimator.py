@@ -180,18 +180,16 @@ def test_a_leg_that_shows_its_print_near_where_it_is_is_not_searched_for(
     print LIMB_GAIN better than near the current one: with the leg where it is (its print
     shows with a correlation near 1) and the lost threshold raised so that the search is
     entered, the leg is kept after the look near its pose alone, not the grid's hundreds."""
-    import mjtrack.tracker as tracker_module
-
     pset = resolve(body_model, "walk", side="right")
     q0, _, _, img0, _, cam = two_frames(body_model, scene, pset, {})
-    monkeypatch.setattr(tracker_module, "LIMB_LOST", 1.01)  # "lost" wherever it is
+    monkeypatch.setattr("mjtrack.tracker.LIMB_LOST", 1.01)  # "lost" wherever it is
     tracker = Tracker(body_model, pset, options=TrackOptions(reacquire=False))
     tracker.begin(img0, q0, cam)
     calls = []
     match = tracker._print_match
     monkeypatch.setattr(tracker, "_print_match", lambda *a: calls.append(1) or match(*a))
     zero = np.zeros(len(pset))
-    q1, _, log = tracker.step(1, q0, (img0, img0), (cam, cam), zero, keys=(0, 0))
+    q1, _, _ = tracker.step(1, q0, (img0, img0), (cam, cam), zero, keys=(0, 0))
     n_legs = len(tracker._limb_pairs)
     # Per leg: the look where the model has it, and 1 + 25 near its pose at the finest scale.
     assert len(calls) == n_legs * 27, len(calls)
