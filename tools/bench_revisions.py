@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mjtrack.result import throughput
+
 ROOT = Path(__file__).resolve().parents[1]
 EXPORTED = ("mjtrack", "mjcf", "pyproject.toml")
 
@@ -51,8 +53,7 @@ def track(package: Path, seq: Path, params: str, out: Path) -> dict:
         raise SystemExit(f"error: {seq}: {package.name} failed: {tail}")
     with np.load(out) as r:
         ms, qpos = r["ms"], r["qpos"]
-    return {"median": 1000.0 / float(np.median(ms)), "all": 1000.0 * len(ms) / float(ms.sum()),
-            "qpos": qpos}  # fmt: skip
+    return {"median": 1000.0 / float(np.median(ms)), "all": throughput(ms), "qpos": qpos}
 
 
 def table(rows: list[dict], old: str, new: str) -> str:
