@@ -87,6 +87,17 @@ LIMB_SEEN = 0.5
 #: A leg searched for in vain is not searched for again for this long, s (it is still
 #: where the print does not show, and a search costs 0.1-0.5 s).
 LIMB_WAIT = 0.1
+#: Where at most FEW_PARAMS parameters are estimated, a residual SUDDEN_JUMP[0] times its
+#: running level that rose SUDDEN_JUMP[1] times since the last frame tracked "ok" is solved
+#: again proximal-first too, as a jump (TrackOptions.jump) is, and the re-solve is taken only
+#: where the start frame's print shows no worse: a knee that turns from bending to
+#: straightening at 10 degrees a frame can leave the capture range the wrong way with the
+#: residual up by half only (the corner walk at 320x240, seed 1: bent 50-95 degrees from
+#: there on, 169 frames past 10 degrees -> none; the paper's profiles' 32 runs of the
+#: procedural bench 204.6 -> 189.9 mm, the corner at 640x480, seed 2, 1.8 -> 2.8 degrees).
+#: Not with `full`: there the re-solve's search set a hidden leg astray (the stairs at
+#: 320x240, seed 3: 7.0 -> 58.0 mm).
+SUDDEN_JUMP = (1.5, 1.3)
 #: A step that pushes a joint past its range degrades the frame, unless the joint's body is
 #: hidden by more than this (see TrackOptions.range_slack).
 PUSH_HIDDEN = 0.5
@@ -331,9 +342,12 @@ class Tracker:
         self._last_maps = None
         self.sigma = np.where(params.angular, o.sigma_rot, o.sigma_trans)
         self._radius = self._limb_radius()
+        # Few parameters, each well seen (the paper's profiles): a sharper finest scale, and
+        # sudden jumps solved again (SUDDEN_JUMP).
+        self._few = len(params) <= FEW_PARAMS
         self.fine_sigma = o.fine_sigma
         if self.fine_sigma is None:
-            self.fine_sigma = FINE_SIGMA_FEW if len(params) <= FEW_PARAMS else FINE_SIGMA
+            self.fine_sigma = FINE_SIGMA_FEW if self._few else FINE_SIGMA
         m = model.model
         self.priors = PosePriors(model, params, o, fps)
         pelvis = int(model.body_ids[0])
@@ -561,6 +575,20 @@ class Tracker:
         # residual of the rest as it is).
         self._residual_level.append(residual)
         return "degraded" if legs_off else "ok"
+
+    def _jumped(self, residual: float, level: float | None) -> bool:
+        """Whether this frame's ``residual`` is a jump against its running ``level`` (None: no
+        level yet): ``jump`` times it, or (with few parameters) SUDDEN_JUMP[0] times it and
+        SUDDEN_JUMP[1] times the last frame tracked "ok"."""
+        if level is None:
+            return False
+        if residual > self.options.jump * level:
+            return True
+        return (
+            self._few
+            and residual > SUDDEN_JUMP[0] * level
+            and residual > SUDDEN_JUMP[1] * self._residual_level[-1]
+        )
 
     def _hidden(self, maps, data: mujoco.MjData, camera: Camera) -> np.ndarray:
         """(nbody,) how hidden each body is in frame t: 1 - its pixels / its unhidden area."""
@@ -1504,15 +1532,15 @@ class Tracker:
         level = None
         if self._residual_level:  # the running residual level, at least the noise floor
             level = max(float(np.median(self._residual_level[-30:])), o.residual_floor)
-        if (
-            o.proximal_first == "auto"
-            and not proximal
-            and level is not None
-            and residual > o.jump * level
-        ):
+        if o.proximal_first == "auto" and not proximal and self._jumped(residual, level):
             alt, it2 = self._solve(prob, True, hidden_p)
             iters += it2
-            if alt.data < cur.data:
+            # The re-solve's search judges its starts by the images alone, where a background
+            # edge can match a forearm better than its own place does (the corner walk at
+            # 640x480, seed 2): with few parameters, it is taken where the start frame's print
+            # shows no worse too (SUDDEN_JUMP).
+            seen = not self._few or self._support(prob, alt) >= self._support(prob, cur)
+            if alt.data < cur.data and seen:
                 cur, residual, proximal = alt, math.sqrt(alt.loss), True
         back = self._reacquirable & self._back_in_view(hidden)[self._param_body]
         if o.reacquire and anchors is not None and back.any():

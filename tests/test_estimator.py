@@ -197,6 +197,32 @@ def test_a_leg_that_shows_its_print_near_where_it_is_is_not_searched_for(
     assert np.abs(q1 - q0).max() < math.radians(1.0)
 
 
+def test_a_jump_is_a_residual_far_above_its_level_or_a_sudden_rise_above_it(body_model):
+    """The residual against its running level: TrackOptions.jump times it is a jump, and so is
+    SUDDEN_JUMP[0] times it where it also rose SUDDEN_JUMP[1] times since the last frame
+    tracked "ok"; a slow climb to the same height is not, nor is anything before a level."""
+    from mjtrack.tracker import SUDDEN_JUMP
+
+    pset = resolve(body_model, "walk", side="right")
+    tracker = Tracker(body_model, pset, options=TrackOptions(jump=2.5))
+    level = 3.0
+    high, rise = SUDDEN_JUMP[0] * level, SUDDEN_JUMP[1]
+    tracker._residual_level = [level] * 10  # steady, then a sudden rise
+    assert tracker._jumped(2.5 * level * 1.01, level)
+    assert tracker._jumped(high * 1.01, level)
+    assert not tracker._jumped(high * 0.99, level)
+    tracker._residual_level[-1] = high * 1.01 / rise * 1.01  # climbed there over frames
+    assert not tracker._jumped(high * 1.01, level)
+    assert tracker._jumped(2.5 * level * 1.01, level)
+    assert not tracker._jumped(100.0, None)
+    # With every joint estimated, only the first rule (SUDDEN_JUMP's note says why).
+    full = Tracker(body_model, resolve(body_model, "full", side="right"),
+                   options=TrackOptions(jump=2.5))  # fmt: skip
+    full._residual_level = [level] * 10
+    assert not full._jumped(high * 1.01, level)
+    assert full._jumped(2.5 * level * 1.01, level)
+
+
 @pytest.mark.parametrize("given", ["keypoints", "swapped", "none"])
 def test_keypoints_draw_a_misplaced_arm_to_them(body_model, scene, given):
     """The near arm's shoulder 35 degrees and elbow 30 degrees off, on a frame pair that does
