@@ -1539,8 +1539,8 @@ class Tracker:
             # edge can match a forearm better than its own place does (the corner walk at
             # 640x480, seed 2): with few parameters, it is taken where the start frame's print
             # shows no worse too (SUDDEN_JUMP).
-            seen = not self._few or self._support(prob, alt) >= self._support(prob, cur)
-            if alt.data < cur.data and seen:
+            holds = not self._few or self._support(prob, alt) >= self._support(prob, cur)
+            if alt.data < cur.data and holds:
                 cur, residual, proximal = alt, math.sqrt(alt.loss), True
         back = self._reacquirable & self._back_in_view(hidden)[self._param_body]
         if o.reacquire and anchors is not None and back.any():
