@@ -28,6 +28,10 @@ def _size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def _sizes(text: str) -> list[tuple[int, int]]:
+    return [_size(t) for t in text.split(",")]
+
+
 def _seeds(text: str) -> tuple[int, ...]:
     try:
         seeds = tuple(int(x) for x in text.split(","))
@@ -149,7 +153,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--clips", type=Path, default=None,
                    help="folder of .bvh and .amc/.asf clips (default: ../shared/data/mocap, "
                    "else the procedural suite only)")  # fmt: skip
-    b.add_argument("--sizes", default="320x240,640x480")
+    b.add_argument("--sizes", type=_sizes, default=[(320, 240), (640, 480)],
+                   help="comma-separated WIDTHxHEIGHT (default 320x240,640x480)")  # fmt: skip
     b.add_argument("--profiles", default="paper,full", help="procedural suite: profiles")
     b.add_argument("--frames", type=int, default=None,
                    help="frames per sequence (procedural 300; clips: all, 0)")  # fmt: skip
@@ -436,7 +441,7 @@ def _bench(args) -> int:
     overrides = dict(parse_override(s) for s in args.set)
     # said in each table's title: "(--set a=1 --set b=2)"
     setting = " ({})".format(" ".join(f"--set {s}" for s in args.set)) if args.set else ""
-    sizes = [_size(t) for t in args.sizes.split(",")]
+    sizes = args.sizes
     log = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
     args.work.mkdir(parents=True, exist_ok=True)
     tables = []

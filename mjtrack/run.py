@@ -116,6 +116,8 @@ def run_sequence(
     tracker = Tracker(seq.model, pset, options=opts, warn=warn, fps=seq.fps, masks=masks,
                       keypoints=keypoints)  # fmt: skip
     frames = seq.frames if frames is None else frames
+    if warn is not None:
+        _warn_gaps(seq, frames, warn)
     series = Series(tracker, frames, load, camera_at, q0, start=start,
                     direction=direction, on_lost=on_lost)  # fmt: skip
     fingerprint = _fingerprint(seq, spec, start, direction, opts, frames, on_lost)
@@ -142,6 +144,20 @@ def run_sequence(
     settings["track"] = {**ts, "params": spec, "start": start, "direction": direction, "side": side}
     arrays = result_arrays(seq, tr, pset, settings)
     return RunResult(tr, pset, arrays)
+
+
+def _warn_gaps(seq: Sequence, frames: list[int], warn) -> None:
+    """Warn where the frame numbers jump (a dropped image): the tracker takes every step as
+    one frame at the settings' rate, so the motion across a gap is a larger step than the
+    prediction expects."""
+    steps = np.diff(np.asarray(frames, np.int64))
+    gaps = np.flatnonzero(steps > 1)
+    if len(gaps):
+        i = int(gaps[0])
+        missing = int(np.sum(steps[gaps] - 1))
+        warn(f"{seq.folder}: {missing} frame number{'s' * (missing > 1)} missing "
+             f"(the first gap: {frames[i]} to {frames[i + 1]}); each gap is tracked as one "
+             f"step at {seq.fps:g} fps")  # fmt: skip
 
 
 #: The least share of the start pose's silhouette that the start frame's foreground must cover

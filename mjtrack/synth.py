@@ -244,8 +244,10 @@ def synthesise(
     out = Path(out)
     if not (8 <= width <= 4096 and 8 <= height <= 4096):
         raise MjtrackError(f"size: {width}x{height} is not between 8x8 and 4096x4096")
-    if fps <= 0 or noise < 0:
-        raise MjtrackError("fps must be positive and noise not negative")
+    if not fps > 0:
+        raise MjtrackError(f"--fps {fps:g}: must be positive")
+    if not noise >= 0:
+        raise MjtrackError(f"--noise {noise:g}: must be 0 or more (grey levels)")
     if not 0.5 <= render_scale <= 2.0:
         raise MjtrackError(f"--render-scale {render_scale} is not in [0.5, 2]")
     if out.exists() and any(out.iterdir()):

@@ -87,6 +87,9 @@ def test_demo_writes_its_outputs(tmp_path, capsys):
         (["eval", "{seq}/truth.npz", "{seq}/truth.npz"], "truth file, expected a result file"),
         (["eval", "{seq}/sequence.toml", "{seq}/truth.npz"], "sequence.toml: not an .npz file"),
         (["synth", "{tmp}/x", "--size", "320by240"], "WIDTHxHEIGHT"),
+        (["synth", "{tmp}/x", "--fps", "0"], "--fps 0: must be positive"),
+        (["bench", "--sizes", "320x240,3x3"], "argument --sizes: size 3x3 is not between"),
+        (["synth", "{tmp}/x", "--noise", "-1"], "--noise -1: must be 0 or more"),
     ],
 )
 def test_errors_are_one_line_with_status_2(tmp_path, capsys, synth_seq, argv, message):
@@ -122,6 +125,20 @@ def test_no_half_written_result_when_tracking_fails(tmp_path, capsys, synth_seq)
     assert status == 2 and "000002.png: cannot read the image" in err
     assert not (seq / "result.npz").exists()
     assert not [p for p in seq.iterdir() if p.name.startswith(".result")]
+
+
+def test_a_gap_in_the_frame_numbers_is_warned_of(tmp_path, capsys, synth_seq):
+    import shutil
+
+    seq = tmp_path / "seq"
+    shutil.copytree(synth_seq("walk", frames=4, size=(160, 120)), seq)
+    status, _, err = run_cli(capsys, "run", seq, "-q")
+    assert status == 0 and "missing" not in err
+    (seq / "frames" / "000002.png").unlink()
+    status, _, err = run_cli(capsys, "run", seq, "-q")
+    assert status == 0
+    assert "warning: " in err and "1 frame number missing (the first gap: 1 to 3)" in err
+    assert list(load_npz(seq / "result.npz", "result")["frames"]) == [0, 1, 3]
 
 
 def test_bench_prints_and_writes_its_table(tmp_path, capsys):
