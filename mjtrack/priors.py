@@ -30,7 +30,7 @@
 
 Each prior is a row ``L`` over the degrees of freedom of the hinges and slides, with a target
 ``b`` and a weight ``c``: the solve adds ``c (L . (q_t + P vel) - b)^2`` to its energy, where
-``P vel`` is the step its parameter velocities make (see :class:`mjtrack.tracker._Problem`).
+``P vel`` is the step its parameter velocities make (see :class:`mjtrack.problem.Problem`).
 """
 
 from __future__ import annotations

@@ -19,7 +19,6 @@ the moved pose: the iteration is Gauss-Newton on the brightness difference.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 import time
 from collections.abc import Callable
@@ -31,13 +30,14 @@ import numpy as np
 from .body import SIDES
 from .camera import Camera
 from .images import bilinear, smoothed_stack
-from .jacobian import brightness_rows, group_rows, group_slices, point_jacobians
+from .jacobian import brightness_rows, group_rows, point_jacobians
 from .maps import MovedMaps, RaycastMaps, near_occluder, projected_areas, surface_normals
 from .model import BodyModel
 from .options import FEW_PARAMS, FINE_SIGMA, FINE_SIGMA_FEW, STAGES, FrameLog, TrackOptions
 from .params import ParamSet
 from .person import SEEN as KEYPOINT_SEEN  # (a detector keypoint counts from this confidence)
 from .priors import PosePriors, wrap_angle
+from .problem import Estimate, Level, Problem, Samples, photometric_residual, surface_samples
 from .solve import (
     bounded_step,
     condition_number,
@@ -123,168 +123,15 @@ LIMB_SIDES = ("left_", "right_")
 
 
 @dataclasses.dataclass
-class _Samples:
-    uv: np.ndarray  # (N, 2) pixel positions in the image the templates come from
-    bodies: np.ndarray  # (N,) body ids
-    local: np.ndarray  # (N, 3) positions in their body frames
-    groups: np.ndarray  # (N,) equalisation groups
-    depth: np.ndarray  # (N,) camera depth in frame t, m
-    kind: np.ndarray  # (N,) 0: frame t's brightness, 1: the start frame's (anchor), 2: outline,
-    # 3: contour (a point of the person's outline that the model's nearest outline point must
-    # reach), 4: keypoint (a site that must reach a detector's 2-D keypoint)
-    target: np.ndarray  # (N, 4) kinds 3 and 4: the pixel (u, v) in frame t+1 to reach and
-    # the unit direction (nu, nv) the misfit is measured along; zeros for the others
+class _Rows:
+    """Stage 3's output: every row's sample and its template at each scale."""
 
-    @staticmethod
-    def empty() -> _Samples:
-        return _Samples(np.zeros((0, 2)), np.zeros(0, int), np.zeros((0, 3)), np.zeros(0, int),
-                        np.zeros(0), np.zeros(0, np.int8), np.zeros((0, 4)))  # fmt: skip
-
-    def __len__(self) -> int:
-        return len(self.bodies)
-
-    def posed(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """The points in the world for the pose in ``data`` (N, 3), m, and their bodies'
-        rotation matrices (N, 3, 3)."""
-        xmat = data.xmat[self.bodies].reshape(-1, 3, 3)
-        return data.xpos[self.bodies] + np.einsum("nij,nj->ni", xmat, self.local), xmat
-
-    def world(self, data: mujoco.MjData, groups: tuple) -> np.ndarray:
-        """The points in the world (N, 3), m, as :meth:`posed`, a body at a time:
-        ``groups`` is :func:`jacobian.group_rows` of the bodies."""
-        out = np.empty((len(self), 3))
-        for b, rows in zip(groups[0], group_slices(groups), strict=True):
-            out[rows] = self.local[rows] @ data.xmat[b].reshape(3, 3).T + data.xpos[b]
-        return out
-
-    def subset(self, idx) -> _Samples:
-        return _Samples(*(getattr(self, f.name)[idx] for f in dataclasses.fields(self)))
-
-    @staticmethod
-    def join(a: _Samples, b: _Samples) -> _Samples:
-        return _Samples(
-            *(
-                np.concatenate([getattr(a, f.name), getattr(b, f.name)])
-                for f in dataclasses.fields(a)
-            )
-        )
-
-
-def _surface_samples(maps, data, camera, i, j, bodies, *, kind: int, group: int = 0) -> _Samples:
-    """Samples at grid points (i, j) of ``maps``: the surface points they show on ``bodies``,
-    in those bodies' frames; equalised per body (group ``group`` + body id)."""
-    uv = maps.pixels(i, j)
-    depth = maps.depth[i, j].astype(float)
-    points = camera.back_project(uv, depth)
-    xmat = data.xmat[bodies].reshape(-1, 3, 3)
-    local = np.einsum("nji,nj->ni", xmat, points - data.xpos[bodies])
-    return _Samples(uv, bodies, local, group + bodies, depth, np.full(len(i), kind, np.int8),
-                    np.zeros((len(i), 4)))  # fmt: skip
-
-
-@dataclasses.dataclass
-class _Level:
-    """The rows of one smoothing scale: coarse scales use every 2nd or 4th sample (blurred
-    neighbours say the same), the finest all of them."""
-
-    samples: _Samples
-    template: np.ndarray  # brightness of the samples where they come from (frame t or start)
-    stack1: np.ndarray  # frame t+1 smoothed, with gradients
-    eq_w: np.ndarray  # equalising (and anchor) weights
-    anchor: np.ndarray  # (N,) bool: anchor rows
-    kinds: tuple  # (kind, rows) pairs for the robust scale of each kind of row
-    groups: tuple  # jacobian.group_rows of the bodies
-    anchor_parts: np.ndarray  # part index of each anchor row, for their gain and offset
-    outline: np.ndarray  # (N,) bool: outline rows, which sample the silhouette's distance field
-    contour: np.ndarray  # (N,) bool: rows with a target, contour and keypoint rows
-    stack_sil: np.ndarray | None  # frame t+1's signed distance to the person, smoothed
-    sigma: float  # the smoothing of stack1 (and of the templates), pixels
-
-    @classmethod
-    def make(cls, samples, template, stack1, eq_w, stride, sigma, stack_sil=None):
-        idx = np.arange(0, len(samples), stride)
-        # The keypoint rows are few and each says something of its own: all at every scale.
-        idx = np.union1d(idx, np.flatnonzero(samples.kind == 4))
-        idx = idx[np.argsort(samples.bodies[idx], kind="stable")]  # a body's rows together
-        sub = samples.subset(idx)
-        kinds = tuple((k, sub.kind == k) for k in (0, 1, 2, 3, 4) if np.any(sub.kind == k))
-        anchor = sub.kind == 1
-        parts = np.unique(sub.groups[anchor], return_inverse=True)[1]
-        return cls(sub, template[idx], stack1, eq_w[idx], anchor, kinds, group_rows(sub.bodies),
-                   parts, sub.kind == 2, sub.kind >= 3, stack_sil, sigma)  # fmt: skip
-
-
-@dataclasses.dataclass
-class _Problem:
-    """One frame pair's fixed inputs to the solve."""
-
-    q_t: np.ndarray
-    basis: np.ndarray
-    r: np.ndarray  # prediction: where the iteration starts
-    r_prior: np.ndarray  # what the prior pulls toward (the prediction, damped)
-    levels: list  # _Level per scale, coarse to fine
-    cam1: Camera
-    prior_c: np.ndarray  # (lambda / sigma)^2, per parameter
-    # Pose priors: sum_m c_m (L_m . (q_t + P vel) - b_m)^2, over dofs of hinges and slides.
-    pose_L: np.ndarray  # (m, nv)
-    pose_b: np.ndarray  # (m,)
-    pose_c: np.ndarray  # (m,)
-    q_dof: np.ndarray  # (nv,) frame t's joint values in dof order
-    # The floor: sum_f c min(0, h_f + J_f . vel)^2 over the feet's points, h_f their height
-    # above the floor's lowest allowed level in frame t (m), J_f (f, k) its Jacobian.
-    floor_h: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
-    floor_J: np.ndarray | None = None
-    floor_c: float = 0.0
-    # Bounds (k,) on the parameter velocity that keep the limited joints in their ranges
-    # (None: unbounded, the pose clipped after the step; TrackOptions.ranges).
-    vel_lo: np.ndarray | None = None
-    vel_hi: np.ndarray | None = None
-
-    @functools.cached_property
-    def _pose_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The pose priors as ``e = LP . vel + e0`` (LP, e0) and their Hessian, once."""
-        LP = self.pose_L @ self.basis
-        e0 = self.pose_L @ self.q_dof - self.pose_b
-        return LP, e0, np.diag(self.prior_c) + LP.T @ (self.pose_c[:, None] * LP)
-
-    def prior(self, vel: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        """Prior energy at ``vel``, its Hessian (k, k) and half-gradient (k,)."""
-        d = vel - self.r_prior
-        LP, e0, H = self._pose_terms
-        e = LP @ vel + e0
-        energy = float(np.sum(self.prior_c * d * d) + np.sum(self.pose_c * e * e))
-        g = self.prior_c * d + LP.T @ (self.pose_c * e)
-        if self.floor_c > 0 and len(self.floor_h):
-            h = self.floor_h + self.floor_J @ vel
-            below = h < 0  # one-sided: only feet through the floor count
-            if below.any():
-                Jb = self.floor_J[below]
-                energy += self.floor_c * float(np.sum(h[below] ** 2))
-                H = H + self.floor_c * Jb.T @ Jb
-                g = g + self.floor_c * Jb.T @ h[below]
-        return energy, H, g
-
-
-@dataclasses.dataclass
-class _Eval:
-    """The residuals at one estimate."""
-
-    vel: np.ndarray
-    objective: float
-    loss: float  # robust mean squared difference of the frame-to-frame rows, grey levels^2
-    data: float  # robust mean squared difference of all rows (the objective without the prior)
-    rho: np.ndarray
-    grad: np.ndarray
-    valid: np.ndarray
-    value: np.ndarray  # brightness of frame t+1 at the moved points
-    points: np.ndarray
-    mjdata: mujoco.MjData
-    scale: np.ndarray  # robust scale per row
-    wsum: float
-    rows: np.ndarray | None = None
-    weights: np.ndarray | None = None
-    excess: np.ndarray | None = None  # (k,) how far that system's unbounded step passed the
-    # joint ranges (see solve.bounded_step)
+    samples: Samples  # frame t's samples, then the anchors, outline, contour, keypoint rows
+    templates: list  # (N,) brightness where each row comes from, per scale
+    stacks1: list  # frame t+1 smoothed (with gradients), per scale
+    stacks_sil: list  # frame t+1's signed distance to the person, smoothed, per scale (or None)
+    sigmas: list  # the scales' smoothing, pixels, coarse to fine
+    on_person: np.ndarray  # (N,) weight for rows off the person's pixels (1 elsewhere)
 
 
 class Tracker:
@@ -383,7 +230,7 @@ class Tracker:
         # test; in a side view a shoulder's or a hip's place in the image says more of the
         # trunk's twist than of its side, and the two nearly coincide).
         nsite = m.nsite
-        self._site_samples = _Samples(np.zeros((nsite, 2)), m.site_bodyid.astype(int).copy(),
+        self._site_samples = Samples(np.zeros((nsite, 2)), m.site_bodyid.astype(int).copy(),
                                       m.site_pos.copy(), 4_000_000 + m.site_bodyid.astype(int),
                                       np.zeros(nsite), np.full(nsite, 4, np.int8),
                                       np.zeros((nsite, 4)))  # fmt: skip
@@ -517,7 +364,7 @@ class Tracker:
         out[trans] = v
         return out
 
-    def _support(self, p: _Problem, cur: _Eval) -> float:
+    def _support(self, p: Problem, cur: Estimate) -> float:
         """How well the image supports the model here (see FrameLog.support).
 
         The anchor rows hold the start frame's surface pattern: where the model covers the
@@ -682,7 +529,7 @@ class Tracker:
             i, j = i[keep], j[keep]
         return i, j
 
-    def _pick(self, maps, data: mujoco.MjData, camera: Camera, n: int | None, rng_key) -> _Samples:
+    def _pick(self, maps, data: mujoco.MjData, camera: Camera, n: int | None, rng_key) -> Samples:
         """Up to ``n`` interior pixels of the tracked bodies, with their points on the bodies."""
         body = maps.body
         if min(body.shape) < 3:  # the model is out of view
@@ -702,21 +549,21 @@ class Tracker:
             edge = near_occluder(maps, self.options.occlusion_margin)
             interior &= ~(edge & np.isin(body, self._limbs))
         i, j = self._some(*np.nonzero(interior), n, rng_key)
-        return _surface_samples(maps, data, camera, i, j, body[i, j].astype(int), kind=0)
+        return surface_samples(maps, data, camera, i, j, body[i, j].astype(int), kind=0)
 
-    def _outline(self, maps, data: mujoco.MjData, camera: Camera, frame: int) -> _Samples:
+    def _outline(self, maps, data: mujoco.MjData, camera: Camera, frame: int) -> Samples:
         """Points on the model's outline in frame t (silhouette rows, kind 2)."""
         fg = maps.body >= 0
         if min(fg.shape) < 3:
-            return _Samples.empty()
+            return Samples.empty()
         edge = fg.copy()
         edge[1:-1, 1:-1] &= ~(fg[:-2, 1:-1] & fg[2:, 1:-1] & fg[1:-1, :-2] & fg[1:-1, 2:])
         # Twice the rows' number: the contour rows look for nearest points among all of them.
         i, j = self._some(*np.nonzero(edge), 2 * self.options.silhouette_samples, (frame, 3))
         bodies = maps.body[i, j].astype(int)
-        return _surface_samples(maps, data, camera, i, j, bodies, kind=2, group=3_000_000)
+        return surface_samples(maps, data, camera, i, j, bodies, kind=2, group=3_000_000)
 
-    def _contour(self, outline: _Samples, uv1: np.ndarray, mask: np.ndarray, frame: int):
+    def _contour(self, outline: Samples, uv1: np.ndarray, mask: np.ndarray, frame: int):
         """Kind-3 rows: points of the person's outline in frame t+1, each tied to the model's
         nearest outline point (``uv1``: the outline points projected there at the predicted
         pose). With the outline rows, which draw the model's outline onto the person's, they
@@ -729,7 +576,7 @@ class Tracker:
         ou = np.clip(np.round(uv1[:, 0]), 0, w - 1).astype(int)
         ov = np.clip(np.round(uv1[:, 1]), 0, h - 1).astype(int)
         if not ok.any() or not len(pi):
-            return _Samples.empty()
+            return Samples.empty()
         seeds = np.ones((h, w), np.uint8)
         seeds[ov[ok], ou[ok]] = 0
         dist, labels = cv2.distanceTransformWithLabels(seeds, cv2.DIST_L2, 5,
@@ -771,7 +618,7 @@ class Tracker:
         on_person[rows] = np.where(inside, 1.0, o.off_person)
         outline = self._outline(maps, d, cam0, frame)
         if not len(outline):
-            return _Samples.empty(), [None] * len(sigmas), on_person
+            return Samples.empty(), [None] * len(sigmas), on_person
         field = self._distance_field(key, f1)
         stacks = [self._stack(("sil", key), field, s) for s in sigmas]
         _, predicted = self._warp(q_t, r, outline)
@@ -781,7 +628,7 @@ class Tracker:
         if len(mine) > o.silhouette_samples:
             mine = mine[np.linspace(0, len(mine) - 1, o.silhouette_samples).astype(int)]
         contour = contour.subset(np.isin(contour.bodies, self.params.bodies))
-        extra = _Samples.join(outline.subset(mine), contour)
+        extra = Samples.join(outline.subset(mine), contour)
         return extra, stacks, np.concatenate([on_person, np.ones(len(extra))])
 
     def _keypoint_targets(self, uv: np.ndarray, frame: int) -> tuple[np.ndarray, np.ndarray]:
@@ -823,7 +670,7 @@ class Tracker:
         _, moved = self._warp(q_t, r, self._site_samples)
         use, points = self._keypoint_targets(camera.project(moved), frame)
         if not len(use):
-            return _Samples.empty(), np.zeros(0)
+            return Samples.empty(), np.zeros(0)
         sub = self._site_samples.subset(np.repeat(use, 2))
         direction = np.tile(np.eye(2), (len(use), 1))
         target = np.concatenate([np.repeat(points[:, :2], 2, axis=0), direction], axis=1)
@@ -958,7 +805,7 @@ class Tracker:
         turn = float(q[self._yaw_qadr] - self.ref_frame[1][self._yaw_qadr])
         return abs(wrap_angle(turn))
 
-    def _seen_points(self, points: _Samples, world: np.ndarray, camera: Camera, lookup):
+    def _seen_points(self, points: Samples, world: np.ndarray, camera: Camera, lookup):
         """The pixels (N, 2) and camera depths (N,), m, of ``points`` (at ``world`` (N, 3), m),
         and whether the camera sees each (N,) bool: the maps there (``lookup``: pixels to body
         ids and depths) show its body within ``anchor_depth_tol`` of its depth."""
@@ -1029,7 +876,7 @@ class Tracker:
         mujoco.mj_integratePos(self.model.model, q, self.params.step(self.model, q_t, vel), 1.0)
         return q
 
-    def _warp(self, q_t: np.ndarray, vel: np.ndarray, samples: _Samples, groups=None):
+    def _warp(self, q_t: np.ndarray, vel: np.ndarray, samples: Samples, groups=None):
         """Pose q_t moved by parameter velocity ``vel``; world points of the samples there
         (``groups``: :func:`jacobian.group_rows` of their bodies, where known)."""
         d = self.model.kinematics(self._moved(q_t, vel), self._data_w)
@@ -1037,8 +884,8 @@ class Tracker:
             groups = group_rows(samples.bodies)
         return d, samples.world(d, groups)
 
-    def _evaluate(self, p: _Problem, level: int, vel: np.ndarray, scale: float | None = None):
-        """Residuals at ``vel`` on scale ``level``: an _Eval with the robust objective."""
+    def _evaluate(self, p: Problem, level: int, vel: np.ndarray, scale: float | None = None):
+        """Residuals at ``vel`` on scale ``level``: an Estimate with the robust objective."""
         lv = p.levels[level]
         d, points = self._warp(p.q_t, vel, lv.samples, lv.groups)
         uv1 = p.cam1.project(points)
@@ -1055,7 +902,7 @@ class Tracker:
         rho = val[:, 0] - lv.template
         if lv.anchor.any():
             a = lv.anchor
-            rho[a] = _photometric_residual(val[a, 0], lv.template[a], lv.anchor_parts, valid[a])
+            rho[a] = photometric_residual(val[a, 0], lv.template[a], lv.anchor_parts, valid[a])
         if scale is None:  # a robust scale for each kind of row (frame t, anchor)
             scale = np.empty(len(rho))
             for kind, rows in lv.kinds:
@@ -1073,11 +920,11 @@ class Tracker:
         fw = wv * ~lv.anchor * ~lv.outline * ~lv.contour
         frame_loss = float(np.sum(fw * loss) / max(float(fw.sum()), 1e-12))
         prior = p.prior(vel)[0]
-        return _Eval(vel, mean_loss + prior, frame_loss, mean_loss, rho, val[:, 1:], valid,
+        return Estimate(vel, mean_loss + prior, frame_loss, mean_loss, rho, val[:, 1:], valid,
                      val[:, 0], points, d, scale, wsum)  # fmt: skip
 
-    def _solve_scale(self, p: _Problem, level: int, vel: np.ndarray, free, *, scale=None,
-                     iterations: int | None = None) -> tuple[_Eval, int]:  # fmt: skip
+    def _solve_scale(self, p: Problem, level: int, vel: np.ndarray, free, *, scale=None,
+                     iterations: int | None = None) -> tuple[Estimate, int]:  # fmt: skip
         """Iterate at one scale from ``vel`` while the robust objective keeps falling (5.3)."""
         o = self.options
         m = self.model.model
@@ -1112,7 +959,7 @@ class Tracker:
                 break
         return cur, iters
 
-    def _seed(self, p: _Problem, vel: np.ndarray, params: np.ndarray) -> np.ndarray:
+    def _seed(self, p: Problem, vel: np.ndarray, params: np.ndarray) -> np.ndarray:
         """Multi-start search over each distal link's velocity at the coarsest scale.
 
         The distal links move farther between frames than the texture's capture range when
@@ -1145,7 +992,7 @@ class Tracker:
                     best = e
         return best.vel
 
-    def _solve(self, p: _Problem, proximal: bool, hidden: np.ndarray) -> tuple[_Eval, int]:
+    def _solve(self, p: Problem, proximal: bool, hidden: np.ndarray) -> tuple[Estimate, int]:
         """Solve coarse to fine; ``proximal``: the proximal links first, then a search over the
         velocities of the distal links. ``hidden`` (k,): how hidden each parameter's body is;
         the links more than half hidden are left out of the search (the image's noise would
@@ -1169,7 +1016,7 @@ class Tracker:
             total += it
         return cur, total
 
-    def _coarse_to_fine(self, p: _Problem, vel: np.ndarray, free) -> tuple[_Eval, int]:
+    def _coarse_to_fine(self, p: Problem, vel: np.ndarray, free) -> tuple[Estimate, int]:
         """:meth:`_solve_scale` at each scale in turn, coarse to fine, each starting where the
         last ended; the last scale's estimate and the iterations over all."""
         total = 0
@@ -1179,7 +1026,7 @@ class Tracker:
             total += it
         return cur, total
 
-    def _print_match(self, q: np.ndarray, ref: _Samples, camera: Camera, stack, values):
+    def _print_match(self, q: np.ndarray, ref: Samples, camera: Camera, stack, values):
         """How well frame t+1 (``stack``, smoothed) shows the start frame's print ``values``
         (N,) of the anchor points ``ref`` (a subset of ``self._ref``) at pose ``q``: their
         normalised cross-correlation over the points the camera sees there, and how many it
@@ -1207,7 +1054,7 @@ class Tracker:
         self._was_hidden = (self._was_hidden | (hidden > REAPPEAR[0])) & ~back
         return back
 
-    def _reacquire(self, p: _Problem, cur: _Eval, params: np.ndarray) -> tuple[_Eval, int]:
+    def _reacquire(self, p: Problem, cur: Estimate, params: np.ndarray) -> tuple[Estimate, int]:
         """Find links that come back into view where the start frame's appearance says.
 
         While a link is hidden (a far shin behind the near one), nothing in the image moves
@@ -1250,7 +1097,7 @@ class Tracker:
             return cur, 0
         return self._solve_moved(p, cur, vel, moved)
 
-    def _solve_moved(self, p: _Problem, cur: _Eval, vel: np.ndarray, moved: list):
+    def _solve_moved(self, p: Problem, cur: Estimate, vel: np.ndarray, moved: list):
         """Solve again from parameter velocity ``vel``, where links (bodies ``moved``) were
         put elsewhere than ``cur`` had them: without their frame-t rows, whose templates were
         sampled where the model had them."""
@@ -1262,7 +1109,7 @@ class Tracker:
         p = dataclasses.replace(p, levels=levels, r=vel, r_prior=r_prior)
         return self._coarse_to_fine(p, vel, None)
 
-    def _find_limbs(self, p: _Problem, cur: _Eval) -> tuple[_Eval, int]:
+    def _find_limbs(self, p: Problem, cur: Estimate) -> tuple[Estimate, int]:
         """Find legs that have slipped off the person.
 
         Once a leg is off the person (caught on a staircase's pattern, say), the frame-to-frame
@@ -1313,7 +1160,7 @@ class Tracker:
             return cur, 0
         return self._solve_moved(p, cur, vel, moved)
 
-    def _search_leg(self, p: _Problem, vel: np.ndarray, pair: tuple[int, int], rows, values):
+    def _search_leg(self, p: Problem, vel: np.ndarray, pair: tuple[int, int], rows, values):
         """The velocities (2,) of parameters ``pair`` (hip flexion, knee) that put the leg
         where its print (anchor ``rows``) shows (see :meth:`_find_limbs`), or None; and how:
         "on" (it shows where the model has the leg: no search), "found", "kept" (searched;
@@ -1329,18 +1176,18 @@ class Tracker:
         ref = self._ref.subset(rows)
         values = {sigma: v[rows] for sigma, v in values.items()}
 
-        def match(angles, lv: _Level) -> tuple[float, int]:
+        def match(angles, lv: Level) -> tuple[float, int]:
             trial = vel.copy()
             if angles is not None:
                 trial[list(pair)] = np.asarray(angles) - base
             q = self._moved(p.q_t, trial)
             return self._print_match(q, ref, p.cam1, lv.stack1, values[lv.sigma])
 
-        def score(a: float, b: float, lv: _Level = coarse) -> tuple[float, float, float]:
+        def score(a: float, b: float, lv: Level = coarse) -> tuple[float, float, float]:
             ncc, n = match((a, b), lv)
             return (ncc if n >= need else -1.0), a, b
 
-        def around(best, step: float, lv: _Level = coarse):
+        def around(best, step: float, lv: Level = coarse):
             near = step * np.arange(-2, 3)
             return max([best, *(score(a, b, lv)
                                 for a in np.clip(best[1] + near, lo[0], hi[0])
@@ -1409,13 +1256,14 @@ class Tracker:
         o = self.options
         t0 = time.perf_counter()
         stages = dict.fromkeys(STAGES, 0.0)
-        # 1. configuration
+        f1 = frame + 1 if next_frame is None else next_frame
+        cam0 = cameras[0]
+        # 1. configuration: the model at frame t's pose, and the prediction
         d = self.model.kinematics(q_t, self._data_t)
         basis = self.params.basis(self.model, q_t)
         k = len(self.params)
         r = np.zeros(k) if prediction is None or not o.predict else np.asarray(prediction, float)
-        cam0, cam1 = cameras
-        # 2. maps
+        # 2. maps: the sample points, how hidden each body is, the anchor points in view
         maps = self._maps_at(d, cam0)
         samples = self._pick(maps, d, cam0, o.samples, (frame,))
         hidden = self._hidden(maps, d, cam0)
@@ -1428,30 +1276,57 @@ class Tracker:
             anchors = self._visible_anchors(maps, d, cam0, frame)
         t1 = time.perf_counter()
         stages["maps"] = t1 - t0
-        n = len(samples)
-        if n < max(3 * k, 20):
+        if len(samples) < max(3 * k, 20):
             self.lost = True
             q_next = self._moved(q_t, r)
             self.model.clip_to_range(q_next)
-            log = FrameLog(
-                frame if next_frame is None else next_frame,
-                float("nan"),
-                0,
-                float("inf"),
-                "lost",
-                (time.perf_counter() - t0) * 1e3,
-                n,
-                False,
-                False,
-                {s: v * 1e3 for s, v in stages.items()},
-            )
+            log = FrameLog(f1, float("nan"), 0, float("inf"), "lost",
+                           (time.perf_counter() - t0) * 1e3, len(samples), False, False,
+                           {s: v * 1e3 for s, v in stages.items()})  # fmt: skip
             return q_next, r, log
-        # 3. image
+        # 3. image: the rows' templates and frame t+1 smoothed at each scale
+        rows = self._image_rows(samples, anchors, maps, d, q_t, r, images, cameras,
+                                (frame, f1), keys)  # fmt: skip
+        t2 = time.perf_counter()
+        stages["image"] = t2 - t1
+        # 4. solve: the problem (rows per scale, priors, bounds), solved, checked, searched
+        prob = self._problem(frame, q_t, basis, r, prediction, d, hidden, rows, images, cameras)
+        cur, residual, level, iters, proximal = self._solve_frame(prob, prediction, hidden,
+                                                                  anchors is not None)  # fmt: skip
+        cond = self._condition(cur, frame)
+        t3 = time.perf_counter()
+        stages["solve"] = t3 - t2
+        # 5. integrate: move by the estimate within the ranges, then judge the frame
+        q_next, vel, clipped, support, status = self._integrate(prob, cur, hidden, residual,
+                                                                level, images[1], f1)  # fmt: skip
+        t4 = time.perf_counter()
+        stages["integrate"] = t4 - t3
+        log = FrameLog(
+            frame=f1,
+            residual=residual,
+            iterations=iters,
+            cond=cond,
+            status=status,
+            ms=(t4 - t0) * 1e3,
+            samples=len(rows.samples),
+            clipped=clipped,
+            proximal=proximal,
+            stages={s: v * 1e3 for s, v in stages.items()},
+            support=support,
+        )
+        return q_next, vel, log
+
+    def _image_rows(self, samples, anchors, maps, d, q_t, r, images, cameras, frames, keys):
+        """Stage 3: the rows of frame t's samples, the anchors, the silhouette and the
+        keypoints (see :class:`_Rows`), with their templates and frame t+1 smoothed at each
+        scale (``_sigmas``, by the samples' depth)."""
+        o = self.options
+        cam0, cam1 = cameras
+        frame, f1 = frames
         sigmas = self._sigmas(cam0, float(np.median(samples.depth)))
         k0, k1 = keys
         if k0 is None or k1 is None:  # no keys: nothing to reuse, nor to confuse with
             k0, k1 = object(), object()
-        f1 = frame + 1 if next_frame is None else next_frame
         self._retire_frames({k0, k1})
         stacks0 = [self._stack(k0, images[0], s) for s in sigmas]
         stacks1 = [self._stack(k1, images[1], s) for s in sigmas]
@@ -1463,49 +1338,47 @@ class Tracker:
             av = anchors.uv[:, 1].astype(int)
             ref = [self._stack("ref", self._ref_image, s)[av, au, 0] for s in sigmas]
             templates = [np.concatenate([t, r]) for t, r in zip(templates, ref, strict=True)]
-            samples = _Samples.join(samples, anchors)
-            n = len(samples)
+            samples = Samples.join(samples, anchors)
         stacks_sil = [None] * len(sigmas)
-        on_person = np.ones(n)
+        on_person = np.ones(len(samples))
         if self._silhouettes:
             extra, stacks_sil, on_person = self._silhouette_rows(
                 samples, maps, d, (cam0, cam1), q_t, r, sigmas, (frame, f1), k1
             )
             want = np.where(extra.kind == 2, -(maps.stride + 1) / 2 * o.silhouette_gain, 0.0)
             templates = [np.concatenate([t, want]) for t in templates]
-            samples = _Samples.join(samples, extra)
-            n = len(samples)
+            samples = Samples.join(samples, extra)
         if self.keypoints is not None and o.keypoints > 0:
             kp, confidence = self._keypoint_rows(d, q_t, r, (cam0, cam1), f1)
             templates = [np.concatenate([t, np.zeros(len(kp))]) for t in templates]
-            samples = _Samples.join(samples, kp)
+            samples = Samples.join(samples, kp)
             on_person = np.concatenate([on_person, confidence])
-            n = len(samples)
-        t2 = time.perf_counter()
-        stages["image"] = t2 - t1
-        # 4. solve
+        return _Rows(samples, templates, stacks1, stacks_sil, sigmas, on_person)
+
+    def _problem(self, frame, q_t, basis, r, prediction, d, hidden, rows: _Rows, images,
+                 cameras) -> Problem:  # fmt: skip
+        """Stage 4's problem: the rows weighted (equalised, by kind, on the person) and
+        shuffled into a Level per scale; the priors; the prediction (on the first frame, the
+        body's shift between the images); the floor and the velocity bounds."""
+        o = self.options
+        samples, n, k = rows.samples, len(rows.samples), len(self.params)
         eq_w = equalising_weights(samples.groups) if o.equalize else np.ones(n)
         eq_w = eq_w * np.select(
             [samples.kind == 1, samples.kind == 2, samples.kind == 3, samples.kind == 4],
             [o.anchor, o.silhouette, o.silhouette * o.contour, o.keypoints],
             1.0,
         )
-        eq_w = eq_w * on_person
+        eq_w = eq_w * rows.on_person
         # Shuffle once so that every stride of the rows is a fair sample of all parts.
         order = np.random.default_rng([o.seed, frame, 2]).permutation(n)
         samples = samples.subset(order)
+        scales = len(rows.sigmas)
         levels = [
-            _Level.make(
-                samples,
-                t[order],
-                s1,
-                eq_w[order],
-                o.coarse_stride ** (len(sigmas) - 1 - i),
-                sigma,
-                sil,
+            Level.make(
+                samples, t[order], s1, eq_w[order], o.coarse_stride ** (scales - 1 - i), sigma, sil
             )  # fmt: skip
             for i, (t, s1, sil, sigma) in enumerate(
-                zip(templates, stacks1, stacks_sil, sigmas, strict=True)
+                zip(rows.templates, rows.stacks1, rows.stacks_sil, rows.sigmas, strict=True)
             )
         ]
         L, b, c, q_dof, self.mirror = self.priors.rows(self._history, self.gait, q_t, hidden)
@@ -1521,9 +1394,20 @@ class Tracker:
             vel_lo, vel_hi = np.full(k, -np.inf), np.full(k, np.inf)
             vel_lo[self._limited] = self._limited_lo - q_t[self._limited_adr]
             vel_hi[self._limited] = self._limited_hi - q_t[self._limited_adr]
-        prob = _Problem(q_t, basis, r, decay * r, levels, cam1, (o.lam / self.sigma) ** 2,
-                        L, b, c, q_dof, floor_h, floor_J,
-                        (o.floor / FLOOR_SIGMA) ** 2, vel_lo, vel_hi)  # fmt: skip
+        return Problem(q_t, basis, r, decay * r, levels, cameras[1], (o.lam / self.sigma) ** 2,
+                       L, b, c, q_dof, floor_h, floor_J,
+                       (o.floor / FLOOR_SIGMA) ** 2, vel_lo, vel_hi)  # fmt: skip
+
+    def _solve_frame(self, prob: Problem, prediction, hidden, anchored: bool):
+        """Stage 4's solve: coarse to fine (proximal links first on the first frame); again
+        proximal-first after a jump in the residual (see :meth:`_jumped`); then the links
+        back in view re-acquired and the legs off the person searched for (with anchors).
+
+        Returns the estimate, its residual (grey levels), the running residual level (None
+        at the start), the iterations, and whether the estimate was solved proximal-first.
+        """
+        o = self.options
+        hidden_p = hidden[self._param_body]
         proximal = o.proximal_first == "always" or (
             o.proximal_first == "auto" and prediction is None
         )
@@ -1543,30 +1427,43 @@ class Tracker:
             if alt.data < cur.data and holds:
                 cur, residual, proximal = alt, math.sqrt(alt.loss), True
         back = self._reacquirable & self._back_in_view(hidden)[self._param_body]
-        if o.reacquire and anchors is not None and back.any():
+        if o.reacquire and anchored and back.any():
             cur, it3 = self._reacquire(prob, cur, np.flatnonzero(back))
             iters += it3
             residual = math.sqrt(cur.loss)
         self._legs_off = 0
-        if o.find_limbs and anchors is not None and self._limb_pairs:
+        if o.find_limbs and anchored and self._limb_pairs:
             cur, it4 = self._find_limbs(prob, cur)
             iters += it4
             residual = math.sqrt(cur.loss)
+        return cur, residual, level, iters, proximal
+
+    def _condition(self, cur: Estimate, frame: int) -> float:
+        """The condition number of the estimate's system; warned of once where it passes
+        ``cond_warn``, with the parameters the image barely constrains."""
+        o = self.options
+        if cur.rows is None:
+            return float("inf")
+        cond, weakest = condition_number(cur.rows, cur.weights, self.sigma)
+        if cond > o.cond_warn and not self._warned_cond:
+            top = np.argsort(-np.abs(weakest))[:3]
+            names = ", ".join(self.params.names[i] for i in top)
+            self.warn(
+                f"frame {frame}: condition number {cond:.3g} > {o.cond_warn:g}: the image "
+                f"barely constrains {names} here (hidden, or redundant with each other)"
+            )
+            self._warned_cond = True
+        return cond
+
+    def _integrate(self, prob: Problem, cur: Estimate, hidden, residual, level, image1, f1):
+        """Stage 5: the pose of frame t+1 (joint ranges respected, refined onto the
+        silhouette where there is one), the velocity really applied, whether a joint was
+        clipped, the frame's support and status; a new anchor reference after a turn.
+        """
+        o = self.options
+        q_t, cam1 = prob.q_t, prob.cam1
+        hidden_p = hidden[self._param_body]
         vel = cur.vel
-        cond = float("inf")
-        if cur.rows is not None:
-            cond, weakest = condition_number(cur.rows, cur.weights, self.sigma)
-            if cond > o.cond_warn and not self._warned_cond:
-                top = np.argsort(-np.abs(weakest))[:3]
-                names = ", ".join(self.params.names[i] for i in top)
-                self.warn(
-                    f"frame {frame}: condition number {cond:.3g} > {o.cond_warn:g}: the image "
-                    f"barely constrains {names} here (hidden, or redundant with each other)"
-                )
-                self._warned_cond = True
-        t3 = time.perf_counter()
-        stages["solve"] = t3 - t2
-        # 5. integrate
         q_next = self._moved(q_t, vel)
         # A joint of a part the camera hardly sees (a far elbow behind the trunk, held
         # straight) can be pushed past its range by rows that do not see it: no sign that
@@ -1591,23 +1488,8 @@ class Tracker:
             support = self._support(prob, cur)
         status = self._status(residual, level, support, pushed, q_next, self._legs_off > 0)
         if self._ref is not None and status == "ok" and self._settled_after_turn(q_next):
-            self.set_reference(images[1], q_next, cam1, frame=f1)
-        t4 = time.perf_counter()
-        stages["integrate"] = t4 - t3
-        log = FrameLog(
-            frame=frame + 1 if next_frame is None else next_frame,
-            residual=residual,
-            iterations=iters,
-            cond=cond,
-            status=status,
-            ms=(t4 - t0) * 1e3,
-            samples=n,
-            clipped=clipped,
-            proximal=proximal,
-            stages={s: v * 1e3 for s, v in stages.items()},
-            support=support,
-        )
-        return q_next, vel, log
+            self.set_reference(image1, q_next, cam1, frame=f1)
+        return q_next, vel, clipped, support, status
 
 
 def _grid_overlap(maps, mask: np.ndarray, area: float | None = None):
@@ -1632,22 +1514,3 @@ def _facing(world: np.ndarray, normal: np.ndarray, camera: Camera) -> np.ndarray
     to_cam /= np.linalg.norm(to_cam, axis=1, keepdims=True)
     c = np.sum(to_cam * normal, axis=1)
     return np.clip(np.where(np.isfinite(c), c, -1.0), -1.0, 1.0)
-
-
-def _photometric_residual(value, template, g, valid, lo=0.5, hi=2.0):
-    """value - (gain * template + offset), with a gain and offset fitted per part.
-
-    The start frame's brightness of a part changes as the part turns to the light; a gain and
-    an offset per part (least squares over its rows) absorb that, so the anchor compares the
-    pattern rather than the shading. ``g`` is each row's part index (0 to parts - 1).
-    """
-    w = valid.astype(float)
-    n = np.bincount(g, w) + 1e-9
-    mt = np.bincount(g, w * template) / n
-    mv = np.bincount(g, w * value) / n
-    ct = template - mt[g]
-    cv = value - mv[g]
-    var = np.bincount(g, w * ct * ct) + 1e-9
-    cov = np.bincount(g, w * ct * cv)
-    gain = np.clip(cov / var, lo, hi)
-    return cv - gain[g] * ct

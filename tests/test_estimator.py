@@ -421,17 +421,17 @@ def test_a_joint_asked_past_its_range_stays_in_it_and_degrades_the_frame(body_mo
 
 
 def test_photometric_residual_absorbs_gain_and_offset_per_part():
-    from mjtrack.tracker import _photometric_residual
+    from mjtrack.problem import photometric_residual
 
     rng = np.random.default_rng(2)
     template = rng.uniform(20, 200, 300)
     groups = np.repeat([0, 1, 2], 100)  # the part of each row
     gain = np.array([1.3, 0.8, 1.0])[np.repeat([0, 1, 2], 100)]
     value = gain * template + np.repeat([10.0, -5.0, 0.0], 100)
-    res = _photometric_residual(value, template, groups, np.ones(300, bool))
+    res = photometric_residual(value, template, groups, np.ones(300, bool))
     np.testing.assert_allclose(res, 0, atol=1e-9)
     value[5] += 50.0  # a pattern change stays in the residual
-    assert _photometric_residual(value, template, groups, np.ones(300, bool))[5] > 45
+    assert photometric_residual(value, template, groups, np.ones(300, bool))[5] > 45
 
 
 @pytest.mark.parametrize("centre", ["start", "zero"])
@@ -537,12 +537,12 @@ def test_the_heading_prior_turns_the_body_along_the_way_it_goes(body_model, yaw,
 def test_the_floor_prior_is_one_sided_and_its_gradient_is_exact():
     """Energy c * min(0, h + J v)^2 summed over the feet: nothing for a foot above the floor;
     its Hessian and half-gradient match finite differences below it."""
-    from mjtrack.tracker import _Problem
+    from mjtrack.problem import Problem
 
     rng = np.random.default_rng(0)
     k = 4
     J = rng.normal(size=(3, k))
-    p = _Problem(np.zeros(1), np.eye(k), np.zeros(k), np.zeros(k), [], None, np.zeros(k),
+    p = Problem(np.zeros(1), np.eye(k), np.zeros(k), np.zeros(k), [], None, np.zeros(k),
                  np.zeros((0, k)), np.zeros(0), np.zeros(0), np.zeros(k),
                  floor_h=np.array([0.05, -0.02, 0.01]), floor_J=J, floor_c=1e4)  # fmt: skip
     assert p.prior(np.zeros(k))[0] == pytest.approx(1e4 * 0.02**2)
