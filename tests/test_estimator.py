@@ -182,7 +182,7 @@ def test_a_leg_that_shows_its_print_near_where_it_is_is_not_searched_for(
     entered, the leg is kept after the look near its pose alone, not the grid's hundreds."""
     pset = resolve(body_model, "walk", side="right")
     q0, _, _, img0, _, cam = two_frames(body_model, scene, pset, {})
-    monkeypatch.setattr("mjtrack.tracker.LIMB_LOST", 1.01)  # "lost" wherever it is
+    monkeypatch.setattr("mjtrack.search.LIMB_LOST", 1.01)  # "lost" wherever it is
     tracker = Tracker(body_model, pset, options=TrackOptions(reacquire=False))
     tracker.begin(img0, q0, cam)
     calls = []
@@ -288,7 +288,7 @@ def test_a_link_that_comes_out_over_several_frames_is_back_in_view_once(body_mod
     """A shin comes out from behind the other leg over a few frames: it is back in view in
     the frame its hiddenness passes under REAPPEAR[1], however slowly it fell from over
     REAPPEAR[0]; a link that never was half hidden is never back."""
-    from mjtrack.tracker import REAPPEAR
+    from mjtrack.search import REAPPEAR
 
     tracker = Tracker(body_model, resolve(body_model, "walk", side="right"))
     tracker.begin()
