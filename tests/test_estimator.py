@@ -471,7 +471,7 @@ def test_silhouette_refinement_moves_a_misplaced_limb_back_onto_the_person(body_
         {"root_x": 0.02, "root_z": 0.92, "right_hip_flex": 31, "right_knee": 33, "right_elbow": 30},
         degrees=True,
     )
-    from mjtrack.tracker import REFINE_STRIDE
+    from mjtrack.silhouette import REFINE_STRIDE
 
     overlap = tracker._silhouette_score(cam, 0)
 
