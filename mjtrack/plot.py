@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import MjtrackError
 from .io import atomic_path
 from .model import HINGE, BodyModel
 
@@ -25,6 +26,9 @@ def plot_result(result: dict, out: str | Path, *, truth: dict | None = None,
     width, height : int
         Image size, pixels.
     """
+    out = Path(out)
+    if out.suffix.lower() != ".png":
+        raise MjtrackError(f"{out}: write .png, not {out.suffix or 'a name without a suffix'}")
     import matplotlib
 
     matplotlib.use("Agg")

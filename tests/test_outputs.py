@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from mjtrack.cli import main
+from mjtrack.errors import MjtrackError
 from mjtrack.result import load_npz
 
 
@@ -143,6 +144,10 @@ def test_plot_and_overlay_sheet_have_the_stated_size(tracked, tmp_path):
     plot_result(res, a, width=800, height=600)
     plot_result({**res, "support": 1.0 - np.asarray(res["support"])}, b, width=800, height=600)
     assert (cv2.imread(str(a)) != cv2.imread(str(b))).any()
+    # It writes a PNG, so another name is a one-line error, and nothing is written.
+    with pytest.raises(MjtrackError, match=r"plot\.txt: write \.png, not \.txt"):
+        plot_result(res, tmp_path / "plot.txt")
+    assert not (tmp_path / "plot.txt").exists()
     sheet = tmp_path / "sheet.png"
     video = tmp_path / "overlay.mp4"
     assert main(["overlay", str(seq), "--result", str(result_path), "-o", str(video),
