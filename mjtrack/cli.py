@@ -1,4 +1,5 @@
-"""The ``mjtrack`` command line: demo, synth, run, eval, overlay, animate, plot, export.
+"""The ``mjtrack`` command line: demo, synth, run, eval, overlay, animate, plot, bench, init,
+iou, export.
 
 The project's own errors are printed as ``error: <message>`` (one line) with exit status 2.
 """
@@ -58,7 +59,11 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="mjtrack", description=__doc__.splitlines()[0])
+    p = _Parser(
+        prog="mjtrack",
+        description="Track a person's 3-D motion in monocular video with an articulated "
+        "MuJoCo body model. Start with 'mjtrack demo'; 'mjtrack COMMAND -h' for a command.",
+    )
     p.add_argument("--version", action="version", version=f"mjtrack {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -206,7 +211,12 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
-    args = _parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
+    parser = _parser()
+    if not argv:  # no command: what the commands are, rather than a one-line complaint
+        parser.print_help(sys.stderr)
+        return 2
+    args = parser.parse_args(argv)
     try:
         return _COMMANDS[args.command](args)
     except MjtrackError as exc:

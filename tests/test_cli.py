@@ -105,6 +105,14 @@ def test_errors_are_one_line_with_status_2(tmp_path, capsys, synth_seq, argv, me
     assert "Traceback" not in err
 
 
+def test_no_command_lists_the_commands(capsys):
+    status, out, err = run_cli(capsys)
+    assert status == 2 and not out
+    assert "mjtrack demo" in err and "COMMAND -h" in err
+    for command in ("demo", "synth", "run", "eval", "init", "iou", "export"):
+        assert f"    {command} " in err
+
+
 def test_console_script_is_installed(tmp_path):
     out = subprocess.run(
         [sys.executable, "-m", "mjtrack.cli", "--version"], capture_output=True, text=True
