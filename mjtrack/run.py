@@ -120,6 +120,9 @@ def run_sequence(
         _warn_gaps(seq, frames, warn)
     series = Series(tracker, frames, load, camera_at, q0, start=start,
                     direction=direction, on_lost=on_lost)  # fmt: skip
+    if series.total_steps == 0 and warn is not None:
+        warn(f"{seq.folder}: no frames {direction} of the start frame {start} (frames "
+             f"{frames[0]} to {frames[-1]}): the result holds the start frame only")  # fmt: skip
     fingerprint = _fingerprint(seq, spec, start, direction, opts, frames, on_lost)
     if resume:
         if checkpoint is None or not checkpoint.exists():

@@ -135,6 +135,17 @@ def test_no_half_written_result_when_tracking_fails(tmp_path, capsys, synth_seq)
     assert not [p for p in seq.iterdir() if p.name.startswith(".result")]
 
 
+def test_nothing_to_track_is_warned_of(tmp_path, capsys, synth_seq):
+    seq = synth_seq("walk", frames=4, size=(160, 120))
+    out_file = tmp_path / "r.npz"
+    status, _, err = run_cli(capsys, "run", seq, "-o", out_file, "--direction", "backward", "-q")
+    assert status == 0
+    assert "warning: " in err and "no frames backward of the start frame 0" in err
+    assert list(load_npz(out_file, "result")["frames"]) == [0]
+    status, _, err = run_cli(capsys, "run", seq, "-o", out_file, "--direction", "both", "-q")
+    assert status == 0 and "no frames" not in err
+
+
 def test_a_gap_in_the_frame_numbers_is_warned_of(tmp_path, capsys, synth_seq):
     import shutil
 
