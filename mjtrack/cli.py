@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import __doc__ as _ABOUT
 from . import __version__
 from .errors import MjtrackError
 
@@ -61,8 +62,9 @@ class _Parser(argparse.ArgumentParser):
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="mjtrack",
-        description="Track a person's 3-D motion in monocular video with an articulated "
-        "MuJoCo body model. Start with 'mjtrack demo'; 'mjtrack COMMAND -h' for a command.",
+        # the package's own one-line summary, less its name
+        description=_ABOUT.splitlines()[0].partition(": ")[2]
+        + " Start with 'mjtrack demo'; 'mjtrack COMMAND -h' for a command.",
     )
     p.add_argument("--version", action="version", version=f"mjtrack {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
