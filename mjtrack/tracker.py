@@ -892,8 +892,8 @@ class Tracker(LimbSearch, PersonRows):
         keypoints (see :class:`_Rows`), with their templates and frame t+1 smoothed at each
         scale (``_sigmas``, by the samples' depth)."""
         o = self.options
-        cam0, cam1 = cameras
-        frame, f1 = frames
+        cam0 = cameras[0]
+        f1 = frames[1]
         sigmas = self._sigmas(cam0, float(np.median(samples.depth)))
         k0, k1 = keys
         if k0 is None or k1 is None:  # no keys: nothing to reuse, nor to confuse with
@@ -914,13 +914,13 @@ class Tracker(LimbSearch, PersonRows):
         on_person = np.ones(len(samples))
         if self._silhouettes:
             extra, stacks_sil, on_person = self._silhouette_rows(
-                samples, maps, d, (cam0, cam1), q_t, r, sigmas, (frame, f1), k1
+                samples, maps, d, cameras, q_t, r, sigmas, frames, k1
             )
             want = np.where(extra.kind == 2, -(maps.stride + 1) / 2 * o.silhouette_gain, 0.0)
             templates = [np.concatenate([t, want]) for t in templates]
             samples = Samples.join(samples, extra)
         if self.keypoints is not None and o.keypoints > 0:
-            kp, confidence = self._keypoint_rows(d, q_t, r, (cam0, cam1), f1)
+            kp, confidence = self._keypoint_rows(d, q_t, r, cameras, f1)
             templates = [np.concatenate([t, np.zeros(len(kp))]) for t in templates]
             samples = Samples.join(samples, kp)
             on_person = np.concatenate([on_person, confidence])
