@@ -46,6 +46,7 @@ def run_sequence(
     checkpoint: Path | None = None,
     checkpoint_every: int = 50,
     resume: bool = False,
+    tracker_class: type[Tracker] = Tracker,
 ) -> RunResult:
     """Track ``seq``; the arguments override its settings.
 
@@ -73,6 +74,8 @@ def run_sequence(
         Write the state here every ``checkpoint_every`` frames (atomically); removed at the end.
     resume : bool
         Continue from ``checkpoint`` (made with the same settings) instead of from the start.
+    tracker_class : type
+        :class:`Tracker` or a subclass (``tools/one_step.py`` starts each step from the truth).
 
     A KeyboardInterrupt stops tracking cleanly: the result holds the frames done and says it is
     partial (``partial`` is true).
@@ -113,7 +116,7 @@ def run_sequence(
     if masks is not None:
         masks = _checked_masks(seq, masks, q0, camera_at(start), start, warn)
     keypoints = seq.keypoints(size) if opts.keypoints > 0 else None
-    tracker = Tracker(seq.model, pset, options=opts, warn=warn, fps=seq.fps, masks=masks,
+    tracker = tracker_class(seq.model, pset, options=opts, warn=warn, fps=seq.fps, masks=masks,
                       keypoints=keypoints)  # fmt: skip
     frames = seq.frames if frames is None else frames
     if warn is not None:
