@@ -58,6 +58,13 @@ ANTI_PHASE_TIME = 2.0
 #: - near(0)): a side view hardly sees them, so the near side's values are mostly its prior's,
 #: and real people hold them unequally (one foot turned out, one arm held away).
 MIRROR_OFFSET = ("_twist", "_abduct", "_bend")
+#: Joints (by name ending) whose mirror keeps the start pose's difference between the sides
+#: only where it passes UNEQUAL_MIN (rad): elbows held unequally (the CMU run's left elbow
+#: holds 20 degrees more bent than its right). The difference is taken against the near
+#: side's tracked value half a period on, a degree or two off where the sides are alike (the
+#: procedural motions), and a small offset is taken for that noise, not the person's.
+HELD_UNEQUALLY = ("_elbow",)
+UNEQUAL_MIN = math.radians(10.0)
 #: Joints (by name ending) whose twist prior holds the heading of the body they turn (the yaw
 #: plus the twist) as well as the joint value: a side view cannot tell a pelvis that swings
 #: under a chest and legs that keep their heading from one that does not (see
@@ -147,6 +154,11 @@ class PosePriors:
         self._offset_pairs = {
             i for i, (far_dof, _, _) in enumerate(self.pairs)
             if model.dof_names[far_dof].endswith(MIRROR_OFFSET)
+        }  # fmt: skip
+        # ... and those that keep it where it is large (see HELD_UNEQUALLY).
+        self._unequal_pairs = {
+            i for i, (far_dof, _, _) in enumerate(self.pairs)
+            if model.dof_names[far_dof].endswith(HELD_UNEQUALLY)
         }  # fmt: skip
         self._root_xy = [
             int(m.jnt_qposadr[model.joint_id(n)])
@@ -239,7 +251,7 @@ class PosePriors:
                 if mode == "copy":  # both sides alike: far minus near toward zero, or toward
                     # the start pose's difference (see MIRROR_OFFSET)
                     row[self._qadr_dof[near_qadr]] = -1.0
-                    target = far0 - float(hist[0, near_qadr]) if i in self._offset_pairs else 0.0
+                    target = self._offset(i, far0 - float(hist[0, near_qadr]))
                 elif mode == "anti-phase":  # no period yet: far plus near as in the start
                     row[self._qadr_dof[near_qadr]] = 1.0
                     target = far0 + float(hist[0, near_qadr])
@@ -248,11 +260,13 @@ class PosePriors:
                     target = float(shifted(hist[:, near_qadr], len(hist) - period / 2))
                 else:  # (in a second pass) the first pass's, half a period after it
                     target = float(shifted(gait[1][:, near_qadr], len(hist) + period / 2))
-                if mode == "half-period" and i in self._offset_pairs:
+                if mode == "half-period":
                     # plus far(0) - near(P/2): the start pose's asymmetry (see MIRROR_OFFSET)
                     near = gait[1] if gait is not None else hist
                     if len(near) > period / 2:
-                        target += far0 - float(shifted(near[:, near_qadr], period / 2))
+                        target += self._offset(
+                            i, far0 - float(shifted(near[:, near_qadr], period / 2))
+                        )
                 L_extra.append(row)
                 b.append(target)
                 c.append((o.symmetry / o.symmetry_sigma) ** 2 * hidden[body] ** 2)
@@ -262,6 +276,15 @@ class PosePriors:
             L = np.vstack([L, np.array(L_extra)])
         q_dof = np.where(self._dof_qadr >= 0, q_t[np.maximum(self._dof_qadr, 0)], 0.0)
         return L, np.array(b), np.array(c), q_dof, mirror
+
+    def _offset(self, pair: int, difference: float) -> float:
+        """The part of the start pose's ``difference`` (rad) between the sides that pair
+        ``pair``'s mirror keeps (see MIRROR_OFFSET and HELD_UNEQUALLY)."""
+        if pair in self._offset_pairs:
+            return difference
+        if pair in self._unequal_pairs and abs(difference) >= UNEQUAL_MIN:
+            return difference
+        return 0.0
 
     def path_turn(self, history: list, q_t: np.ndarray) -> tuple[float, float, float]:
         """How far the body's path has turned since the run began, the share of the heading

@@ -170,3 +170,32 @@ def test_a_body_in_place_copies_its_near_side_with_the_start_poses_asymmetry(bod
     assert mirror["left_knee"] == ("right_knee", 0.0)
     assert mirror["left_shoulder_twist"] == ("right_shoulder_twist", pytest.approx(-1.0))
     assert mirror["left_shoulder_abduct"] == ("right_shoulder_abduct", pytest.approx(0.25))
+
+
+@pytest.mark.parametrize(("held", "kept"), [(0.35, True), (0.09, False)])
+def test_a_walkers_far_elbow_keeps_the_start_poses_asymmetry_only_where_it_is_large(
+    body_model, held, kept
+):
+    # Once the period shows: far(t+1) = near(t+1 - P/2), plus the start's difference between
+    # the sides where it passes UNEQUAL_MIN (10 degrees): an elbow held 20 degrees more bent
+    # than the other is the person's, 5 degrees is taken for the near side's tracking noise.
+    priors, x = _full_priors(body_model)
+    history = []
+    period = 30
+    for f in range(70):
+        phase = 2 * np.pi * f / period
+        q = body_model.qpos_from_named({
+            "root_z": 0.9, "right_hip_flex": 0.4 * np.sin(phase),
+            "right_elbow": 1.6 + 0.2 * np.sin(phase), "left_elbow": 1.6 + held,
+        })  # fmt: skip
+        q[x] = 1.2 * f / 30.0
+        history.append(q)
+    hidden = np.ones(body_model.model.nbody)
+    L, b, c, _, (mode, _) = priors.rows(history, None, history[-1], hidden)
+    assert mode == "half-period"
+    elbow = body_model.dof_names.index("left_elbow")
+    (target,) = [t for row, t in zip(L, b, strict=True) if row[elbow] == 1.0]
+    half = 2 * np.pi * (70 - period / 2) / period  # the near side's phase at t+1 - P/2
+    # left(0) - right(P/2) = 1.6 + held - (1.6 + 0.2 sin(pi)) = held
+    near = 1.6 + 0.2 * np.sin(half)
+    assert target == pytest.approx(near + (held if kept else 0.0), abs=0.01)
