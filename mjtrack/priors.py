@@ -260,7 +260,7 @@ class PosePriors:
                     target = float(shifted(hist[:, near_qadr], len(hist) - period / 2))
                 else:  # (in a second pass) the first pass's, half a period after it
                     target = float(shifted(gait[1][:, near_qadr], len(hist) + period / 2))
-                if mode == "half-period":
+                if mode == "half-period" and i in self._offset_pairs | self._unequal_pairs:
                     # plus far(0) - near(P/2): the start pose's asymmetry (see MIRROR_OFFSET)
                     near = gait[1] if gait is not None else hist
                     if len(near) > period / 2:

@@ -1,19 +1,16 @@
 """tools/bench_revisions.py: two revisions' speed on the same sequences, in one run."""
 
-import importlib.util
 import shutil
 import subprocess
-from pathlib import Path
 
 import pytest
-
-TOOL = Path(__file__).resolve().parents[1] / "tools" / "bench_revisions.py"
+from conftest import TOOLS, load_tool
 
 
 def _in_git_checkout() -> bool:
     if shutil.which("git") is None:
         return False
-    done = subprocess.run(["git", "-C", str(TOOL.parent), "rev-parse", "HEAD"],
+    done = subprocess.run(["git", "-C", str(TOOLS), "rev-parse", "HEAD"],
                           capture_output=True)  # fmt: skip
     return done.returncode == 0
 
@@ -23,10 +20,7 @@ pytestmark = pytest.mark.skipif(not _in_git_checkout(), reason="needs git and a 
 
 @pytest.fixture(scope="module")
 def tool():
-    spec = importlib.util.spec_from_file_location("bench_revisions", TOOL)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_tool("bench_revisions")
 
 
 def test_the_same_revision_twice_gives_the_same_poses_and_a_table(tool, synth_seq, capsys):

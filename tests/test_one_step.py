@@ -1,22 +1,16 @@
 """tools/one_step.py: each step started from the truth, against the tracked run."""
 
-import importlib.util
 import re
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
-
-TOOL = Path(__file__).resolve().parents[1] / "tools" / "one_step.py"
+from conftest import load_tool
 
 
 @pytest.fixture(scope="module")
 def tool():
-    spec = importlib.util.spec_from_file_location("one_step", TOOL)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_tool("one_step")
 
 
 def test_a_wrong_start_pose_builds_up_when_tracked_but_not_one_step(tool, synth_seq, tmp_path,

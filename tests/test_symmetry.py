@@ -16,6 +16,25 @@ def _full_priors(body_model):
     return priors, body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
 
 
+def _walker_rows(body_model, period, joints, frames=70):
+    """The full profile's prior rows (L, b) for a walker at 1.2 m/s whose near hip swings
+    with ``period`` (frames) and whose other joints are ``joints(phase)`` (named values),
+    every far body hidden, after ``frames`` frames: the mirror is half-period by then."""
+    priors, x = _full_priors(body_model)
+    history = []
+    for f in range(frames):
+        phase = 2 * np.pi * f / period
+        q = body_model.qpos_from_named(
+            {"root_z": 0.9, "right_hip_flex": 0.4 * np.sin(phase), **joints(phase)}
+        )
+        q[x] = 1.2 * f / 30.0
+        history.append(q)
+    hidden = np.ones(body_model.model.nbody)
+    L, b, _, _, (mode, _) = priors.rows(history, None, history[-1], hidden)
+    assert mode == "half-period"
+    return L, b
+
+
 @pytest.mark.parametrize("period", [23.0, 33.3, 47.5])
 def test_gait_period_of_a_periodic_series(period):
     t = np.arange(150)
@@ -121,20 +140,10 @@ def test_auto_mirror_judges_staying_in_place_on_the_last_seconds(body_model):
 def test_a_walkers_far_twist_mirrors_the_near_one_with_the_start_poses_asymmetry(body_model):
     # Once the period shows: far(t+1) = near(t+1 - P/2) for the flexion; the twist, which a
     # side view hardly sees, keeps the start's difference between the sides as well.
-    priors, x = _full_priors(body_model)
-    history = []
     period = 30
-    for f in range(70):
-        phase = 2 * np.pi * f / period
-        q = body_model.qpos_from_named({
-            "root_z": 0.9, "right_hip_flex": 0.4 * np.sin(phase),
-            "right_hip_twist": 0.1 * np.cos(phase), "left_hip_twist": 0.3,
-        })  # fmt: skip
-        q[x] = 1.2 * f / 30.0
-        history.append(q)
-    hidden = np.ones(body_model.model.nbody)
-    L, b, c, _, (mode, _) = priors.rows(history, None, history[-1], hidden)
-    assert mode == "half-period"
+    L, b = _walker_rows(body_model, period, lambda phase: {
+        "right_hip_twist": 0.1 * np.cos(phase), "left_hip_twist": 0.3,
+    })  # fmt: skip
     dof = {n: i for i, n in enumerate(body_model.dof_names)}
     # (the mirror's rows come after the pose prior's, so they are the ones kept)
     target = {n: t for row, t in zip(L, b, strict=True) for n in dof
@@ -179,20 +188,10 @@ def test_a_walkers_far_elbow_keeps_the_start_poses_asymmetry_only_where_it_is_la
     # Once the period shows: far(t+1) = near(t+1 - P/2), plus the start's difference between
     # the sides where it passes UNEQUAL_MIN (10 degrees): an elbow held 20 degrees more bent
     # than the other is the person's, 5 degrees is taken for the near side's tracking noise.
-    priors, x = _full_priors(body_model)
-    history = []
     period = 30
-    for f in range(70):
-        phase = 2 * np.pi * f / period
-        q = body_model.qpos_from_named({
-            "root_z": 0.9, "right_hip_flex": 0.4 * np.sin(phase),
-            "right_elbow": 1.6 + 0.2 * np.sin(phase), "left_elbow": 1.6 + held,
-        })  # fmt: skip
-        q[x] = 1.2 * f / 30.0
-        history.append(q)
-    hidden = np.ones(body_model.model.nbody)
-    L, b, c, _, (mode, _) = priors.rows(history, None, history[-1], hidden)
-    assert mode == "half-period"
+    L, b = _walker_rows(body_model, period, lambda phase: {
+        "right_elbow": 1.6 + 0.2 * np.sin(phase), "left_elbow": 1.6 + held,
+    })  # fmt: skip
     elbow = body_model.dof_names.index("left_elbow")
     (target,) = [t for row, t in zip(L, b, strict=True) if row[elbow] == 1.0]
     half = 2 * np.pi * (70 - period / 2) / period  # the near side's phase at t+1 - P/2
