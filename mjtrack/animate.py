@@ -18,6 +18,7 @@ from .camera import Camera
 from .errors import MjtrackError, unknown_name
 from .model import BodyModel
 from .motions import gaussian_smooth
+from .result import estimated_joints
 from .symmetry import complete_sides
 from .video import write_video
 
@@ -36,9 +37,7 @@ def completed_series(
     model: BodyModel, result: dict, mirror: str
 ) -> tuple[np.ndarray, str, float | None]:
     """The result's qpos with the far side completed by ``mirror`` (see complete_sides)."""
-    estimated = {str(p) for p in result["param_names"]}
-    if "root_forward" in estimated:
-        estimated |= {"root_x", "root_y"}
+    estimated = estimated_joints(result)
     side = tracked_side(result)
     qadr = {n: int(model.model.jnt_qposadr[j]) for j, n in enumerate(model.joint_names)}
     return complete_sides(model.joint_names, qadr, result["qpos"], estimated, side, mirror,

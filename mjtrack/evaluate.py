@@ -9,6 +9,7 @@ import numpy as np
 
 from .errors import MjtrackError
 from .model import BALL, HINGE, BodyModel
+from .result import estimated_joints
 
 #: A frame counts as past the bound when an estimated joint is off by more than this, degrees.
 LOST_DEGREES = 10.0
@@ -121,9 +122,7 @@ def evaluate(model: BodyModel, result: dict, truth: dict) -> Evaluation:
     q = result["qpos"][ri]
     qt = truth["qpos"][ti]
     m = model.model
-    params = {str(p) for p in result["param_names"]}
-    if "root_forward" in params:
-        params |= {"root_x", "root_y"}
+    params = estimated_joints(result)
     hinge = [n for n in model.hinge_joints() if n in params]
     per_joint = {}
     err = np.zeros((len(common), 0))

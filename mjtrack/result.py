@@ -177,6 +177,15 @@ def load_npz(path: str | Path, kind: str) -> dict:
     return data
 
 
+def estimated_joints(result: dict) -> set[str]:
+    """The joints whose values a result's run estimated: its ``param_names``, with the
+    virtual ``root_forward`` as the two slides it moves, ``root_x`` and ``root_y``."""
+    names = {str(p) for p in result["param_names"]}
+    if "root_forward" in names:
+        names |= {"root_x", "root_y"}
+    return names
+
+
 def model_of(data: dict) -> BodyModel:
     """The body model stored in a result or truth file."""
     return BodyModel(str(data["model_xml"]), source="model_xml of the file")

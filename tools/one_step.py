@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 
 from mjtrack.errors import MjtrackError
-from mjtrack.result import load_npz
+from mjtrack.result import estimated_joints, load_npz
 from mjtrack.run import run_sequence
 from mjtrack.sequence import Sequence
 from mjtrack.settings import parse_override
@@ -61,9 +61,7 @@ def joint_errors(seq: Sequence, result: dict, truth: dict[int, np.ndarray]) -> d
     error in every frame after the first (T - 1,): degrees for hinges, mm for slides."""
     model = seq.model
     m = model.model
-    names = {str(p) for p in result["param_names"]}
-    if "root_forward" in names:
-        names |= {"root_x", "root_y"}
+    names = estimated_joints(result)
     frames = [int(f) for f in result["frames"]][1:]
     q = result["qpos"][1:]
     qt = np.array([truth[f] for f in frames])
