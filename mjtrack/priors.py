@@ -359,8 +359,10 @@ class PosePriors:
                                  max_lag=lags[1])  # fmt: skip
         if period:
             return "half-period", period
-        if gait is not None and len(hist) <= len(gait[1]):
-            # A second pass, up to where the first found its period: that period.
+        if gait is not None:
+            # A second pass: the period the first found. (Past the frame where it was found,
+            # a history tracked again need not show it in every frame: the stairs at 320x240,
+            # seed 1, mirrored anti-phase in 6 frames between half-period ones.)
             return "half-period", gait[0]
         # No period yet, in the time a walker's takes to show (1.2 periods): the swinging
         # joints. Later, a motion with no period is no gait to mirror.

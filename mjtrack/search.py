@@ -8,8 +8,8 @@ print best, and solve the frame again from there.
 
 :class:`LimbSearch` is a part of :class:`mjtrack.tracker.Tracker` (a mixin): its methods use
 the tracker's state (the anchor ``_ref``, the model, ``_moved``, ``_seen_points``,
-``_solve_scale``) and keep their own (``_was_hidden``, ``_leg_wait``, ``_leg_off``,
-``_legs_off``), which :meth:`Tracker.begin` resets.
+``_solve_scale``) and keep their own (``_was_hidden``, ``_leg_wait``, ``_leg_fails``,
+``_leg_off``, ``_legs_off``), which :meth:`Tracker.begin` resets.
 """
 
 from __future__ import annotations
@@ -50,8 +50,13 @@ LIMB_STEP = math.radians(10.0)
 LIMB_CANDIDATES = 4
 #: ... where at least this share of the points the start frame saw of it are seen.
 LIMB_SEEN = 0.5
-#: A leg searched for in vain is not searched for again for this long, s (it is still
-#: where the print does not show, and a search costs 0.1-0.5 s).
+#: A leg searched for in vain is searched for again in every frame up to LIMB_PATIENCE (s)
+#: after the first vain search of a row: a leg caught on a staircase's pattern may show its
+#: print again only a few frames on, once the person's leg has moved clear of the other
+#: (the stairs at 320x240, seed 2: frames past 10 degrees 68 -> 28 against LIMB_WAIT from
+#: the first). From then on, once every LIMB_WAIT (s): the leg is still where the print does
+#: not show, and a search costs 0.1-0.5 s.
+LIMB_PATIENCE = 0.5
 LIMB_WAIT = 0.1
 
 
@@ -183,8 +188,12 @@ class LimbSearch:
             found, how = self._search_leg(p, vel, (upper, middle), rows, values)
             self._leg_off[k] = how == "off"  # off the person, and nowhere better
             self._legs_off += int(self._leg_off[k])
-            if how in ("off", "kept"):  # searched in vain: not again for LIMB_WAIT
-                self._leg_wait[k] = round(LIMB_WAIT * self.fps)
+            if how in ("off", "kept"):  # searched in vain: see LIMB_PATIENCE
+                if self._leg_fails[k] >= round(LIMB_PATIENCE * self.fps):
+                    self._leg_wait[k] = round(LIMB_WAIT * self.fps)
+                self._leg_fails[k] += 1
+            else:
+                self._leg_fails[k] = 0
             if found is not None:
                 vel[[upper, middle]] = found
                 moved.extend(bodies)

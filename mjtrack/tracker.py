@@ -250,6 +250,7 @@ class Tracker(LimbSearch, PersonRows):
         self._legs_off = 0  # legs off the person in the last frame (see _find_limbs)
         self._leg_wait = np.zeros(len(self._limb_pairs), int)  # frames to a leg's next search
         self._leg_off = np.zeros(len(self._limb_pairs), bool)  # at its last search
+        self._leg_fails = np.zeros(len(self._limb_pairs), int)  # vain searches in a row
         if image is not None:
             self._history.append(q.copy())
             self.set_reference(image, q, camera)
@@ -265,6 +266,7 @@ class Tracker(LimbSearch, PersonRows):
             "was_hidden": self._was_hidden.copy(),
             "leg_wait": self._leg_wait.copy(),
             "leg_off": self._leg_off.copy(),
+            "leg_fails": self._leg_fails.copy(),
             "ref_frame": np.int64(-1 if self.ref_frame[0] is None else self.ref_frame[0]),
             "ref_pose": self.ref_frame[1],
             "gait_period": np.float64(0.0 if self.gait is None else self.gait[0]),
@@ -281,6 +283,7 @@ class Tracker(LimbSearch, PersonRows):
         self._was_hidden = np.array(state.get("was_hidden", self._was_hidden), bool)
         self._leg_wait = np.array(state.get("leg_wait", self._leg_wait), int)
         self._leg_off = np.array(state.get("leg_off", self._leg_off), bool)
+        self._leg_fails = np.array(state.get("leg_fails", self._leg_fails), int)
         period = float(state.get("gait_period", 0.0))  # (0: none)
         self.gait = (period, np.array(state["gait_poses"])) if period > 0 else None
         self._floor_z = None

@@ -264,10 +264,9 @@ def test_keypoints_draw_a_misplaced_arm_to_them(body_model, scene, given):
         assert err < 10.0, err
 
 
-@pytest.mark.parametrize("find_limbs", [True, False])
-def test_a_leg_whose_print_shows_nowhere_degrades_the_frame(body_model, scene, find_limbs):
-    """The near leg's print wiped out of frame t+1 (noise where its shin and foot are): the
-    search finds it nowhere, and the frame says so; without the search it is "ok"."""
+def wiped_leg(body_model, scene):
+    """Two frames of the walker, the near leg's print wiped out of the second (noise where
+    its shin and foot are): (pset, q0, img0, img1, cam)."""
     pset = resolve(body_model, "walk", side="right")
     q0, _, _, img0, _, cam = two_frames(body_model, scene, pset, {})
     d = body_model.kinematics(q0)
@@ -277,11 +276,53 @@ def test_a_leg_whose_print_shows_nowhere_degrades_the_frame(body_model, scene, f
     img1 = img0.copy()
     rng = np.random.default_rng(0)
     img1[v0:v1, u0:u1] = rng.uniform(0, 255, (v1 - v0, u1 - u0)).astype(img1.dtype)
+    return pset, q0, img0, img1, cam
+
+
+@pytest.mark.parametrize("find_limbs", [True, False])
+def test_a_leg_whose_print_shows_nowhere_degrades_the_frame(body_model, scene, find_limbs):
+    """The near leg's print wiped out of frame t+1: the search finds it nowhere, and the
+    frame says so; without the search it is "ok"."""
+    pset, q0, img0, img1, cam = wiped_leg(body_model, scene)
     tracker = Tracker(body_model, pset, options=TrackOptions(find_limbs=find_limbs))
     tracker.begin(img0, q0, cam)
     zero = np.zeros(len(pset))
     _, _, log = tracker.step(1, q0, (img0, img1), (cam, cam), zero, keys=(0, 1))
     assert log.status == ("degraded" if find_limbs else "ok"), log
+
+
+def test_a_leg_searched_for_in_vain_is_searched_for_each_frame_then_less_often(
+    body_model, scene, monkeypatch
+):
+    """A leg whose print shows nowhere, frame after frame: it is searched for in every frame
+    up to LIMB_PATIENCE after the first vain search (a leg caught on a staircase's pattern
+    shows its print again a few frames on), then once every LIMB_WAIT; every frame says
+    the leg is off, searched or not."""
+    from mjtrack import search
+
+    monkeypatch.setattr(search, "LIMB_PATIENCE", 0.1)  # 3 frames at 30 fps
+    pset, q0, img0, img1, cam = wiped_leg(body_model, scene)
+    tracker = Tracker(body_model, pset, fps=30.0)
+    tracker.begin(img0, q0, cam)
+    hip = pset.names.index("right_hip_flex")
+    searched, frame = [], [0]
+    search_leg = tracker._search_leg
+
+    def spy(p, vel, pair, *rest):
+        found, how = search_leg(p, vel, pair, *rest)
+        if pair[0] == hip:
+            searched.append((frame[0], how))
+        return found, how
+
+    monkeypatch.setattr(tracker, "_search_leg", spy)
+    statuses = []
+    for frame[0] in range(12):
+        _, _, log = tracker.step(frame[0], q0, (img0, img1), (cam, cam),
+                                 np.zeros(len(pset)), keys=(0, 1))  # fmt: skip
+        statuses.append(log.status)
+    # waits of 0, 0, 0 frames (up to 0.1 s after the first search), then 3 (LIMB_WAIT)
+    assert searched == [(f, "off") for f in (0, 1, 2, 3, 7, 11)], searched
+    assert statuses == ["degraded"] * 12, statuses
 
 
 def test_a_link_that_comes_out_over_several_frames_is_back_in_view_once(body_model):

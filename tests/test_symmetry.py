@@ -137,6 +137,23 @@ def test_auto_mirror_judges_staying_in_place_on_the_last_seconds(body_model):
     assert priors.mirror_mode(history, None)[0] != "copy"
 
 
+@pytest.mark.parametrize("frames", [40, 50, 90])
+def test_a_gait_period_once_known_is_kept_where_the_history_does_not_show_it(body_model, frames):
+    # A second pass knows its walker's period from the first (gait: 33 frames, found at frame
+    # 45). Past that frame its own history may not show the period each frame (the stairs at
+    # 320x240, seed 1: from frame 45 on, 6 frames of anti-phase mirroring between half-period
+    # ones); it is kept. Without a known gait the same history has none.
+    priors, x = _full_priors(body_model)
+    walk = []
+    for f in range(90):
+        q = body_model.qpos_from_named({"root_z": 0.9})
+        q[x] = 1.2 * f / 30.0
+        walk.append(q)
+    history, gait = walk[:frames], (33.0, np.array(walk[:45]))
+    assert priors.mirror_mode(history, gait) == ("half-period", 33.0)
+    assert priors.mirror_mode(history, None)[0] == ("anti-phase" if frames <= 60 else "off")
+
+
 def test_a_walkers_far_twist_mirrors_the_near_one_with_the_start_poses_asymmetry(body_model):
     # Once the period shows: far(t+1) = near(t+1 - P/2) for the flexion; the twist, which a
     # side view hardly sees, keeps the start's difference between the sides as well.
