@@ -305,20 +305,19 @@ def test_a_leg_searched_for_in_vain_is_searched_for_each_frame_then_less_often(
     tracker = Tracker(body_model, pset, fps=30.0)
     tracker.begin(img0, q0, cam)
     hip = pset.names.index("right_hip_flex")
-    searched, frame = [], [0]
+    searched, statuses = [], []  # (frame, how) of the near leg's searches; each frame's status
     search_leg = tracker._search_leg
 
     def spy(p, vel, pair, *rest):
         found, how = search_leg(p, vel, pair, *rest)
         if pair[0] == hip:
-            searched.append((frame[0], how))
+            searched.append((len(statuses), how))  # (the frames stepped so far)
         return found, how
 
     monkeypatch.setattr(tracker, "_search_leg", spy)
-    statuses = []
-    for frame[0] in range(12):
-        _, _, log = tracker.step(frame[0], q0, (img0, img1), (cam, cam),
-                                 np.zeros(len(pset)), keys=(0, 1))  # fmt: skip
+    for frame in range(12):
+        _, _, log = tracker.step(frame, q0, (img0, img1), (cam, cam), np.zeros(len(pset)),
+                                 keys=(0, 1))  # fmt: skip
         statuses.append(log.status)
     # waits of 0, 0, 0 frames (up to 0.1 s after the first search), then 3 (LIMB_WAIT)
     assert searched == [(f, "off") for f in (0, 1, 2, 3, 7, 11)], searched
