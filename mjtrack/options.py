@@ -188,6 +188,14 @@ class TrackOptions:
         Limb pixels within this many map grid steps of a part in front of them are not
         sampled: they mix with the occluder as soon as the model is a little off, and dragged
         a leg behind the other along with it; 0 keeps them.
+    visible_next : bool
+        Leave out the sample and anchor points that the model, moved by the prediction,
+        hides in frame t+1 (a far shin that passes behind the near one, a trunk point behind
+        a swinging arm): frame t+1 shows another part there, whose brightness would pull the
+        point's part along (see :meth:`Tracker._seen_next`). Only where every joint is
+        estimated (``full``): with fewer, the parts not estimated keep their start pose, and
+        what the model hides is not what the person does (the corner walk's ``corner``
+        profile, 320x240, seeds 0-3: MPJPE 142 -> 229 mm).
     anchor_samples : int
         Anchor rows per frame (at most).
     anchor_depth_tol : float
@@ -262,6 +270,7 @@ class TrackOptions:
     contour: float = 0.3
     keypoints: float = 0.3
     occlusion_margin: int = 2
+    visible_next: bool = True
     refine: int = 0
     anchor_samples: int = 1000
     anchor_depth_tol: float = 0.02

@@ -55,6 +55,10 @@ ANCHOR_TURN = 0.35
 #: ... and those seen more obliquely than this (the cosine of the angle between the surface
 #: normal and the way to the camera) are left out: their print is squeezed to a smear.
 FACING_MIN = 0.3
+#: Frame t+1's view of the sample points is checked at the predicted pose (see
+#: TrackOptions.visible_next), and a set of points keeps those it shows only where they are at
+#: least this share of the set: fewer, and the prediction is likely off.
+NEXT_SEEN = 0.5
 #: A new anchor reference (see TrackOptions.reanchor) once the heading has held within
 #: REANCHOR_HOLD[1] rad for REANCHOR_HOLD[0] s.
 REANCHOR_HOLD = (1 / 3, math.radians(3.0))
@@ -578,6 +582,24 @@ class Tracker(LimbSearch, PersonRows):
         ok &= np.abs(seen_depth - z) < self.options.anchor_depth_tol
         return uv, z, ok
 
+    def _seen_next(self, samples: Samples, anchors: Samples | None, q_pred: np.ndarray,
+                   camera: Camera) -> tuple[Samples, Samples | None]:  # fmt: skip
+        """The sample and anchor points (frame t's) that frame t+1 shows where the model has
+        them at the predicted pose ``q_pred`` (see TrackOptions.visible_next): a point that
+        another part hides there, or that has turned away, has no brightness of its own to
+        match in frame t+1. Where fewer than NEXT_SEEN of a set would be left (a prediction
+        far off), the set is kept whole."""
+        both = samples if anchors is None else Samples.join(samples, anchors)
+        d = self.model.kinematics(q_pred, self._data_w)
+        world = both.posed(d)[0]
+        _, _, ok = self._seen_points(both, world, camera, lambda px: self._seen_at(d, camera, px))
+        out = []
+        for points, seen in ((samples, ok[: len(samples)]), (anchors, ok[len(samples) :])):
+            if points is not None and seen.sum() >= NEXT_SEEN * len(seen):
+                points = points.subset(np.flatnonzero(seen))
+            out.append(points)
+        return out[0], out[1]
+
     def _visible_anchors(self, maps, data: mujoco.MjData, camera: Camera, frame: int):
         """The anchor points that frame t shows (not hidden, not turned away)."""
         ref = self._ref
@@ -848,6 +870,8 @@ class Tracker(LimbSearch, PersonRows):
         anchors = None
         if self._ref is not None:
             anchors = self._visible_anchors(maps, d, cam0, frame)
+        if o.visible_next and self._whole_body:  # ... those frame t+1 shows, as predicted
+            samples, anchors = self._seen_next(samples, anchors, self._moved(q_t, r), cameras[1])
         t1 = time.perf_counter()
         stages["maps"] = t1 - t0
         if len(samples) < max(3 * k, 20):

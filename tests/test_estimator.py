@@ -279,6 +279,47 @@ def wiped_leg(body_model, scene):
     return pset, q0, img0, img1, cam
 
 
+def test_points_another_part_hides_in_the_next_frame_are_left_out(body_model, scene):
+    """The near arm swings down in front of the trunk's side between frames t and t+1: the
+    trunk points it covers at the predicted pose are left out, and the points frame t+1
+    still shows are kept (judged by a separate render of the predicted pose)."""
+    from mjtrack.maps import RenderMaps
+
+    render, cam = scene
+    q0 = body_model.qpos_from_named({"root_z": 0.93, "right_shoulder_flex": 80}, degrees=True)
+    q1 = body_model.qpos_from_named({"root_z": 0.93, "right_shoulder_flex": 5}, degrees=True)
+    tracker = Tracker(body_model, resolve(body_model, "full"))
+    d0 = body_model.kinematics(q0, mujoco.MjData(body_model.model))
+    samples = tracker._pick(tracker._maps_at(d0, cam), d0, cam, None, (0,))
+    kept, none = tracker._seen_next(samples, None, q1, cam)
+    assert none is None
+    d1 = body_model.kinematics(q1, mujoco.MjData(body_model.model))
+    r = RenderMaps(body_model, cam.width, cam.height)
+    try:
+        shown, _ = r(d1, cam).lookup(cam.project(samples.posed(d1)[0]))
+    finally:
+        r.close()
+    arm = [body_model.body_names.index(f"right_{s}") for s in ("upper_arm", "forearm")]
+    trunk = np.isin(samples.bodies, [body_model.body_names.index(n) for n in ("pelvis", "chest")])
+    covered = trunk & np.isin(shown, arm)
+    own = shown == samples.bodies
+    is_kept = np.isin(samples.uv.view(complex).ravel(), kept.uv.view(complex).ravel())
+    assert covered.sum() > 100, covered.sum()
+    assert np.mean(is_kept[covered]) < 0.05
+    assert np.mean(is_kept[own]) > 0.97
+    # A step predicted to move so samples fewer rows, unless visible_next is off.
+    pset = resolve(body_model, "full")
+    dq = np.zeros(body_model.nv)
+    mujoco.mj_differentiatePos(body_model.model, dq, 1.0, q0, q1)
+    pred = pset.velocity(body_model, q0, dq)
+    rows = {}
+    for on in (True, False):
+        t = Tracker(body_model, pset, options=TrackOptions(visible_next=on, anchor=0))
+        _, _, log = t.step(0, q0, (render(q0), render(q1)), (cam, cam), pred, keys=(0, 1))
+        rows[on] = log.samples
+    assert rows[False] - rows[True] > 50, rows
+
+
 @pytest.mark.parametrize("find_limbs", [True, False])
 def test_a_leg_whose_print_shows_nowhere_degrades_the_frame(body_model, scene, find_limbs):
     """The near leg's print wiped out of frame t+1: the search finds it nowhere, and the

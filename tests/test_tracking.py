@@ -113,12 +113,12 @@ def test_mpjpe_is_not_given_where_the_parameters_explain_no_keypoint(synth_seq):
 def test_a_walk_is_tracked_again_once_its_gait_period_shows(synth_seq, monkeypatch):
     """Before the period shows, the hidden far leg has only the anti-phase mirror of the hip;
     the second pass gives every far joint the near side's value half a period apart."""
-    from mjtrack.result import keypoint_series
     from mjtrack.tracker import Tracker
 
     seq = Sequence(synth_seq("walk", frames=90))
     truth = load_npz(seq.truth_path(), "truth")
-    far = [i for i, n in enumerate(seq.model.keypoint_names) if n.startswith("left_")]
+    m = seq.model
+    far = [m.model.jnt_qposadr[m.joint_id(n)] for n in m.joint_names if n.startswith("left_")]
     steps = []
     step = Tracker.step
     monkeypatch.setattr(
@@ -131,8 +131,8 @@ def test_a_walk_is_tracked_again_once_its_gait_period_shows(synth_seq, monkeypat
         a = run_sequence(seq, params="full", options={"rewind": rewind},
                          on_progress=lambda *p: progress.append(p)).arrays  # fmt: skip
         assert progress[-1] == (len(steps), len(steps))  # the progress counts both passes
-        kp = keypoint_series(seq.model, a["qpos"]) - keypoint_series(seq.model, truth["qpos"])
-        error[rewind] = np.linalg.norm(kp[:30, far], axis=2).mean()
+        # The far joints' RMS error over the first 30 frames, rad.
+        error[rewind] = np.sqrt(np.mean((a["qpos"][:30, far] - truth["qpos"][:30, far]) ** 2))
         np.testing.assert_array_equal(a["frames"], np.arange(90))
         if rewind:  # frames 1 to F twice: F about 1.2 gait periods (the walk's is 1.1 s)
             assert 35 <= len(steps) - 89 <= 60, len(steps)
