@@ -3,7 +3,8 @@
 Each frame pair (t, t+1) goes through named stages:
 
 1. configuration: the model at the pose of frame t and the prediction r of the velocities;
-2. maps: the region and depth maps at frame t give the sample pixels and their 3-D points;
+2. maps: the region and depth maps at frame t give the sample pixels and their 3-D points
+   (with ``full``, those that frame t+1 shows where the prediction puts the model);
 3. image: both images smoothed at scales tied to the limbs' width in pixels, coarse to fine;
 4. solve: at each scale, iterate: move the points by the current estimate, sample frame t+1
    there (the brightness difference e, 5.2), build the rows G J at the moved points, weight

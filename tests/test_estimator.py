@@ -291,8 +291,8 @@ def test_points_another_part_hides_in_the_next_frame_are_left_out(body_model, sc
     tracker = Tracker(body_model, resolve(body_model, "full"))
     d0 = body_model.kinematics(q0, mujoco.MjData(body_model.model))
     samples = tracker._pick(tracker._maps_at(d0, cam), d0, cam, None, (0,))
-    kept, none = tracker._seen_next(samples, None, q1, cam)
-    assert none is None
+    kept, anchors = tracker._seen_next(samples, None, q1, cam)
+    assert anchors is None
     d1 = body_model.kinematics(q1, mujoco.MjData(body_model.model))
     r = RenderMaps(body_model, cam.width, cam.height)
     try:
@@ -303,10 +303,16 @@ def test_points_another_part_hides_in_the_next_frame_are_left_out(body_model, sc
     trunk = np.isin(samples.bodies, [body_model.body_names.index(n) for n in ("pelvis", "chest")])
     covered = trunk & np.isin(shown, arm)
     own = shown == samples.bodies
+    # (a sample is known by its pixel in frame t: one sample a pixel)
     is_kept = np.isin(samples.uv.view(complex).ravel(), kept.uv.view(complex).ravel())
     assert covered.sum() > 100, covered.sum()
     assert np.mean(is_kept[covered]) < 0.05
     assert np.mean(is_kept[own]) > 0.97
+    # A prediction that hides most points (the body 5 m to the side, out of view) is taken
+    # for one far off: the set is kept whole.
+    away = q1.copy()
+    away[body_model.model.jnt_qposadr[body_model.joint_id("root_x")]] += 5.0
+    assert len(tracker._seen_next(samples, None, away, cam)[0]) == len(samples)
     # A step predicted to move so samples fewer rows, unless visible_next is off.
     pset = resolve(body_model, "full")
     dq = np.zeros(body_model.nv)
