@@ -7,7 +7,7 @@ is: these methods search a joint (or a hip and knee together) for where frame t+
 print best, and solve the frame again from there.
 
 :class:`LimbSearch` is a part of :class:`mjtrack.tracker.Tracker` (a mixin): its methods use
-the tracker's state (the anchor ``_ref``, the model, ``_moved``, ``_seen_points``,
+the tracker's state (the anchor ``_ref``, the model, ``_moved``, ``_seen_at_pose``,
 ``_solve_scale``) and keep their own (``_was_hidden``, ``_leg_wait``, ``_leg_fails``,
 ``_leg_off``, ``_legs_off``), which :meth:`Tracker.begin` resets.
 """
@@ -68,9 +68,7 @@ class LimbSearch:
         (N,) of the anchor points ``ref`` (a subset of ``self._ref``) at pose ``q``: their
         normalised cross-correlation over the points the camera sees there, and how many it
         sees."""
-        d = self.model.kinematics(q, self._data_w)
-        world = ref.posed(d)[0]
-        uv, _, ok = self._seen_points(ref, world, camera, lambda px: self._seen_at(d, camera, px))
+        uv, ok = self._seen_at_pose(ref, q, camera)
         n = int(ok.sum())
         if n < REACQUIRE_POINTS:
             return -1.0, n

@@ -583,6 +583,16 @@ class Tracker(LimbSearch, PersonRows):
         ok &= np.abs(seen_depth - z) < self.options.anchor_depth_tol
         return uv, z, ok
 
+    def _seen_at_pose(self, points: Samples, q: np.ndarray, camera: Camera):
+        """The pixels (N, 2) of ``points`` with the model at pose ``q``, and whether the camera
+        sees each there (N,) bool: rays cast through their pixels (see :meth:`_seen_points`)."""
+        d = self.model.kinematics(q, self._data_w)
+        world = points.posed(d)[0]
+        uv, _, ok = self._seen_points(
+            points, world, camera, lambda px: self._seen_at(d, camera, px)
+        )
+        return uv, ok
+
     def _seen_next(self, samples: Samples, anchors: Samples | None, q_pred: np.ndarray,
                    camera: Camera) -> tuple[Samples, Samples | None]:  # fmt: skip
         """The sample and anchor points (frame t's) that frame t+1 shows where the model has
@@ -591,9 +601,7 @@ class Tracker(LimbSearch, PersonRows):
         match in frame t+1. Where fewer than NEXT_SEEN of a set would be left (a prediction
         far off), the set is kept whole."""
         both = samples if anchors is None else Samples.join(samples, anchors)
-        d = self.model.kinematics(q_pred, self._data_w)
-        world = both.posed(d)[0]
-        _, _, ok = self._seen_points(both, world, camera, lambda px: self._seen_at(d, camera, px))
+        ok = self._seen_at_pose(both, q_pred, camera)[1]
         out = []
         for points, seen in ((samples, ok[: len(samples)]), (anchors, ok[len(samples) :])):
             if points is not None and seen.sum() >= NEXT_SEEN * len(seen):
