@@ -144,13 +144,16 @@ class TrackOptions:
     floor : float
         The prior that keeps the feet (their heel and toe sites) out of the floor while the
         body stays in place (standing up, squatting, jumping: see
-        :func:`mjtrack.symmetry.in_place`), one-sided: lambda in grey levels per
+        :func:`mjtrack.symmetry.in_place`), and throughout where the person's pixels are
+        known (``silhouette`` > 0 with masks), one-sided: lambda in grey levels per
         ``FLOOR_SIGMA`` (1 cm) that a foot sinks deeper than ``FLOOR_SLACK`` (1 cm); 0 for
         none. The floor is the plane z = 0, where ``mjtrack synth`` and ``mjtrack init`` put
         it, or the start pose's lowest foot point where that is lower. Feet planted for long
         hold the body's height and depth, which a side view sees poorly. (For a walker or a
-        runner it did not help: the image places its feet, and where the legs are mistaken,
-        the floor makes them mistaken differently.)
+        runner tracked from brightness alone it did not help: the image places its feet,
+        and where the legs are mistaken, the floor makes them mistaken differently. With
+        the silhouette rows holding the legs, a foot through the floor is the whole body
+        slipping along the camera's rays, and the floor holds it.)
     hold_hidden : bool
         A part more than half hidden has its predicted velocity damped toward zero (fully when
         it is wholly hidden): what the camera does not see keeps its pose.

@@ -415,18 +415,22 @@ class Tracker(LimbSearch, PersonRows):
         """The feet's heights above the floor's lowest allowed level (f,), m, and their
         Jacobians (f, k) in frame t; none without feet or a floor prior.
 
-        The floor is the plane z = 0 (where ``mjtrack synth`` and ``mjtrack init`` put it),
-        or the start pose's lowest foot point where that is lower (a hand-written settings
-        file with its floor elsewhere), less FLOOR_SLACK.
+        The prior holds a body that stays in place, and any body where the person's pixels
+        are known (silhouette rows): these tie the legs to the person, so feet through the
+        floor are the whole body slipping along the camera's rays (the shared real run sank
+        19 cm, 33 cm farther away). The floor is the plane z = 0 (where ``mjtrack synth``
+        and ``mjtrack init`` put it), or the start pose's lowest foot point where that is
+        lower (a hand-written settings file with its floor elsewhere), less FLOOR_SLACK.
         """
         if (
             self.options.floor <= 0
             or not self._feet
-            or not self.priors.stays_in_place(self._history)
+            or not self._history  # (the start pose, first in the history, places the floor)
+            or not (self._silhouettes or self.priors.stays_in_place(self._history))
         ):
             return np.zeros(0), None
         m = self.model.model
-        if self._floor_z is None:  # (a body in place has a history: its start frame first)
+        if self._floor_z is None:
             d0 = self.model.kinematics(self._history[0], self._data_w)
             self._floor_z = min(0.0, float(d0.site_xpos[self._feet, 2].min())) - FLOOR_SLACK
         jac = np.empty((3, m.nv))

@@ -105,17 +105,24 @@ def test_silhouette_iou_of_a_fixed_camera_sequence(tmp_path, capsys):
     assert "does not exist" in out.err and "silhouette IoU" not in out.out  # checked first
 
 
-def test_silhouette_rows_pull_a_misaligned_start_back(tmp_path):
+@pytest.fixture(scope="module")
+def fixed_camera_walk(tmp_path_factory):
+    """A 60-frame synthetic walk past a fixed camera (profile side): its folder."""
+    from mjtrack.synth import synthesise
+
+    return synthesise(tmp_path_factory.mktemp("fixed") / "seq", frames=60, camera="fixed",
+                      azimuth=0, distance=4, profile="side")  # fmt: skip
+
+
+def test_silhouette_rows_pull_a_misaligned_start_back(fixed_camera_walk):
     """The paper's failure (METHOD.md): a misaligned start is never corrected by brightness
     alone. With the person's pixels known, the silhouette rows tie the model back."""
     from mjtrack.evaluate import evaluate
     from mjtrack.result import load_npz
     from mjtrack.run import run_sequence
     from mjtrack.sequence import Sequence
-    from mjtrack.synth import synthesise
 
-    seq_dir = synthesise(tmp_path / "seq", frames=60, camera="fixed", azimuth=0, distance=4,
-                         profile="side")  # fmt: skip
+    seq_dir = fixed_camera_walk
     truth = load_npz(seq_dir / "truth.npz", "truth")
     errors, warnings = {}, []
     for silhouette in (0.0, 1.0):
@@ -128,3 +135,26 @@ def test_silhouette_rows_pull_a_misaligned_start_back(tmp_path):
         errors[silhouette] = evaluate(seq.model, late, truth).mpjpe
     assert warnings == [], warnings  # the masks were used
     assert errors[1.0] < 0.7 * errors[0.0], errors
+
+
+def test_with_silhouette_rows_the_floor_holds_a_walker(fixed_camera_walk):
+    """With the person's pixels known, the floor prior holds a walker too: without it the
+    model's feet go through the floor (the body slipping along the camera's rays, which the
+    outline hardly changes); with it they stay within the slack, and the pose is nearer."""
+    from mjtrack.evaluate import evaluate
+    from mjtrack.result import load_npz
+    from mjtrack.run import run_sequence
+    from mjtrack.sequence import Sequence
+
+    truth = load_npz(fixed_camera_walk / "truth.npz", "truth")
+    errors, lowest, warnings = {}, {}, []
+    for floor in (0.0, 2.0):
+        seq = Sequence(fixed_camera_walk, track={"silhouette": 1.0, "floor": floor})
+        arrays = run_sequence(seq, warn=warnings.append).arrays
+        errors[floor] = evaluate(seq.model, arrays, truth).mpjpe
+        m = seq.model
+        feet = [m.model.site(f"{s}_{p}").id for s in ("left", "right") for p in ("heel", "toe")]
+        lowest[floor] = min(m.kinematics(q).site_xpos[feet, 2].min() for q in arrays["qpos"])
+    assert warnings == [], warnings  # the masks were used
+    assert lowest[0.0] < -0.02 and lowest[2.0] > -0.015, lowest
+    assert errors[2.0] < 0.9 * errors[0.0], errors

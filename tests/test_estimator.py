@@ -648,14 +648,19 @@ def test_the_floor_prior_is_one_sided_and_its_gradient_is_exact():
     assert e == 0 and not g.any() and not H.any()
 
 
-@pytest.mark.parametrize("speed, on", [(0.0, True), (1.2, False)])
-def test_the_floor_holds_a_body_in_place_not_a_walker(body_model, speed, on):
+@pytest.mark.parametrize("speed, masks, on", [(0.0, False, True), (1.2, False, False),
+                                              (1.2, True, True)])  # fmt: skip
+def test_the_floor_holds_a_body_in_place_and_a_walker_with_silhouettes(body_model, speed,
+                                                                        masks, on):  # fmt: skip
     """The feet's heights above the floor (z = 0, less the 1 cm slack) and their Jacobians,
-    for a body that stays in place; none for one that walks (m/s)."""
+    for a body that stays in place; none for one that walks (m/s), unless the person's
+    pixels are known (silhouette rows)."""
     from mjtrack.tracker import FLOOR_SLACK
 
     pset = resolve(body_model, "full")
-    tracker = Tracker(body_model, pset, fps=30)
+    person = (lambda frame: np.ones((240, 320), bool)) if masks else None
+    tracker = Tracker(body_model, pset, fps=30, masks=person,
+                      options=TrackOptions(silhouette=1.0))  # fmt: skip
     q = body_model.qpos_from_named({"root_z": 0.95, "left_knee": 30}, degrees=True)
     tracker.begin()
     for t in range(5):
