@@ -123,6 +123,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "huber": _number(0, 100),
         "proximal_first": _choice("auto", "always", "never"),
         "jump": _number(1, 1e6),
+        "stop_rise": _number(0, 1e6),
         "residual_floor": _number(0, 255),
         "ranges": _choice("clip", "bound"),
         "range_slack": _number(0, 10),

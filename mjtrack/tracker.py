@@ -10,7 +10,8 @@ Each frame pair (t, t+1) goes through named stages:
    there (the brightness difference e, 5.2), build the rows G J at the moved points, weight
    them (equalised and robust), solve the regularised normal equations for a step (within
    the joint ranges with ``ranges = "bound"``); stop when the sum of squared differences stops
-   decreasing (5.3);
+   decreasing (5.3); solved again where the residual jumps (proximal links first) or rises
+   (the distal links predicted to stop);
 5. integrate: ``mj_integratePos`` by the estimate, joint ranges respected.
 
 The points keep their place on their bodies while moving, so the Jacobians are re-evaluated at
@@ -74,6 +75,10 @@ REANCHOR_HOLD = (1 / 3, math.radians(3.0))
 #: Not with `full`: there the re-solve's search set a hidden leg astray (the stairs at
 #: 320x240, seed 3: 7.0 -> 58.0 mm).
 SUDDEN_JUMP = (1.5, 1.3)
+#: A re-solve from a stop (TrackOptions.stop_rise) is taken where its robust mean squared
+#: difference is below this fraction of the first solve's: most re-solves fit within a few
+#: percent either way, and taking those made the stairs' far knee go astray (320x240, seed 2).
+STOP_GAIN = 0.92
 #: A step that pushes a joint past its range degrades the frame, unless the joint's body is
 #: hidden by more than this (see TrackOptions.range_slack).
 PUSH_HIDDEN = 0.5
@@ -396,6 +401,24 @@ class Tracker(LimbSearch, PersonRows):
             and residual > SUDDEN_JUMP[0] * level
             and residual > SUDDEN_JUMP[1] * self._residual_level[-1]
         )
+
+    def _stopping(self, residual: float, level: float | None, prediction) -> bool:
+        """Whether to solve this frame again from a stop (see TrackOptions.stop_rise): a
+        residual risen to ``stop_rise`` times its running level, with a prediction to stop
+        and more than the paper's few parameters."""
+        rise = self.options.stop_rise
+        return (
+            rise > 0 and not self._few and prediction is not None and level is not None
+            and residual > rise * level
+        )  # fmt: skip
+
+    def _solve_from_stop(self, p: Problem, hidden: np.ndarray) -> tuple[Estimate, int]:
+        """Solve again with the distal links the camera sees (``hidden`` (k,) under a half)
+        predicted, and held by the prior, at rest instead of at the last frame's velocity."""
+        still = self.params.distal & (hidden < 0.5)
+        p = dataclasses.replace(p, r=np.where(still, 0.0, p.r),
+                                r_prior=np.where(still, 0.0, p.r_prior))  # fmt: skip
+        return self._solve(p, False, hidden)
 
     def _hidden(self, maps, data: mujoco.MjData, camera: Camera) -> np.ndarray:
         """(nbody,) how hidden each body is in frame t: 1 - its pixels / its unhidden area."""
@@ -1011,8 +1034,9 @@ class Tracker(LimbSearch, PersonRows):
 
     def _solve_frame(self, prob: Problem, prediction, hidden, anchored: bool):
         """Stage 4's solve: coarse to fine (proximal links first on the first frame); again
-        proximal-first after a jump in the residual (see :meth:`_jumped`); then the links
-        back in view re-acquired and the legs off the person searched for (with anchors).
+        proximal-first after a jump in the residual (see :meth:`_jumped`), or from a stop
+        after a rise (see :meth:`_stopping`); then the links back in view re-acquired and
+        the legs off the person searched for (with anchors).
 
         Returns the estimate, its residual (grey levels), the running residual level (None
         at the start), the iterations, and whether the estimate was solved proximal-first.
@@ -1037,6 +1061,12 @@ class Tracker(LimbSearch, PersonRows):
             holds = not self._few or self._support(prob, alt) >= self._support(prob, cur)
             if alt.data < cur.data and holds:
                 cur, residual, proximal = alt, math.sqrt(alt.loss), True
+        if not proximal and self._stopping(residual, level, prediction):
+            alt, it2 = self._solve_from_stop(prob, hidden_p)
+            iters += it2
+            better = alt.data < STOP_GAIN * cur.data
+            if better and self._support(prob, alt) >= self._support(prob, cur):
+                cur, residual = alt, math.sqrt(alt.loss)
         back = self._reacquirable & self._back_in_view(hidden)[self._param_body]
         if o.reacquire and anchored and back.any():
             cur, it3 = self._reacquire(prob, cur, np.flatnonzero(back))

@@ -326,6 +326,34 @@ def test_points_another_part_hides_in_the_next_frame_are_left_out(body_model, sc
     assert rows[False] - rows[True] > 50, rows
 
 
+@pytest.mark.parametrize("stop_rise", [0.0, 1.2])
+def test_a_knee_that_reverses_is_solved_again_from_a_stop(body_model, scene, stop_rise):
+    """The near knee straightens by 8 degrees while the prediction has it bend on by 10: the
+    solve from the prediction leaves the capture range the way it goes; with the residual
+    risen, the re-solve from a stop finds the knee (and is taken)."""
+    render, cam = scene
+    pose = {"root_z": 0.93, "right_hip_flex": 30, "left_hip_flex": -10}
+    q0, q1, bent = (body_model.qpos_from_named({**pose, "right_knee": k}, degrees=True)
+                    for k in (60, 52, 70))  # fmt: skip
+    pset = resolve(body_model, "full")
+    dq = np.zeros(body_model.nv)
+    mujoco.mj_differentiatePos(body_model.model, dq, 1.0, q0, bent)
+    img0, img1 = render(q0), render(q1)
+    # (a clean rendered pair has a residual under the default floor of the running level)
+    tracker = Tracker(body_model, pset, options=TrackOptions(stop_rise=stop_rise,
+                                                             residual_floor=0.5))  # fmt: skip
+    tracker.begin(img0, q0, cam)
+    tracker._residual_level = [1.0] * 10  # the level of the frames before
+    q, _, log = tracker.step(1, q0, (img0, img1), (cam, cam), pset.velocity(body_model, q0, dq),
+                             keys=(0, 1))  # fmt: skip
+    knee = math.degrees(q[body_model.model.jnt_qposadr[body_model.joint_id("right_knee")]])
+    if stop_rise:
+        assert abs(knee - 52) < 3, knee
+        assert log.residual < 1.0, log
+    else:
+        assert knee > 60, knee  # bent on, away from the truth
+
+
 @pytest.mark.parametrize("find_limbs", [True, False])
 def test_a_leg_whose_print_shows_nowhere_degrades_the_frame(body_model, scene, find_limbs):
     """The near leg's print wiped out of frame t+1: the search finds it nowhere, and the
