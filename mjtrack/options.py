@@ -71,13 +71,14 @@ class TrackOptions:
     residual_floor : float
         The running level is at least this, grey levels (a still scene has zero residual).
     stop_rise : float
-        With more than the paper's few parameters, a residual this many times its running
-        level (and not a jump) is solved again with the distal links the camera sees (knees,
-        elbows, ankles) predicted to stop rather than to go on at the last frame's velocity;
-        the re-solve is taken where it fits the images ``tracker.STOP_GAIN`` better and the
-        start frame's print shows no worse. A knee that stops bending and straightens (a
-        step down a stair) otherwise leaves the capture range the way the prediction goes.
-        0 for none.
+        With more than the paper's few parameters, a frame whose residual is this many times
+        its running level (and not already solved again proximal-first after a jump) is
+        solved again with the distal links the camera sees (knees, elbows, ankles) predicted
+        to stop rather than to go on at the last frame's velocity. The re-solve is taken
+        where its robust mean squared difference is under ``tracker.STOP_GAIN`` (0.92) times
+        the first solve's and the start frame's print shows no worse. A knee that stops
+        bending and straightens (a step down a stair) otherwise leaves the capture range the
+        way the prediction goes. 0 for none.
     ranges : str
         How a step keeps the joints in their ranges: "clip" (the step is solved without them
         and the pose clipped to them afterwards) or "bound" (the step is solved within them,

@@ -403,9 +403,9 @@ class Tracker(LimbSearch, PersonRows):
         )
 
     def _stopping(self, residual: float, level: float | None, prediction) -> bool:
-        """Whether to solve this frame again from a stop (see TrackOptions.stop_rise): a
-        residual risen to ``stop_rise`` times its running level, with a prediction to stop
-        and more than the paper's few parameters."""
+        """Whether to solve this frame again from a stop (see TrackOptions.stop_rise): its
+        ``residual`` has risen to ``stop_rise`` times its running ``level``, there is a
+        prediction (not the first frame), and more than the paper's few parameters."""
         rise = self.options.stop_rise
         return (
             rise > 0 and not self._few and prediction is not None and level is not None
