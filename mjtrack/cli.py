@@ -359,7 +359,7 @@ def _eval(args) -> int:
 
 def _overlay(args) -> int:
     from .io import write_image
-    from .overlay import draw_outline
+    from .overlay import STATUS_COLOURS, draw_outline
     from .sequence import Sequence
 
     seq = Sequence(args.seq)
@@ -390,12 +390,13 @@ def _overlay(args) -> int:
         raise MjtrackError(f"{args.result}: frame {missing[0]} is not in {seq.folder}")
     w, h = (int(v) for v in res["camera_size"])
     focal = float(res["camera_focal"])
+    status = [str(s) for s in res["status"]]
 
-    def drawn(i):
+    def drawn(i):  # (the outline coloured by the frame's status, as the plot marks it)
         cam = Camera(w, h, focal, res["camera_pos"][i], res["camera_rot"][i])
-        return draw_outline(
-            seq.source.read(frames[i]), model, res["qpos"][i], cam, bodies=res["bodies"]
-        )
+        return draw_outline(seq.source.read(frames[i]), model, res["qpos"][i], cam,
+                            bodies=res["bodies"],
+                            colour=STATUS_COLOURS.get(status[i], STATUS_COLOURS["ok"]))  # fmt: skip
 
     bar = Progress("overlay", len(frames), _stream(args))
 
@@ -411,8 +412,10 @@ def _overlay(args) -> int:
     if args.sheet is not None:
         picks = list(range(0, len(frames), args.every))
         sheet = contact_sheet(
-            [drawn(i) for i in picks], labels=[f"frame {frames[i]}" for i in picks]
-        )
+            [drawn(i) for i in picks],
+            labels=[f"frame {frames[i]}" + ("" if status[i] == "ok" else f", {status[i]}")
+                    for i in picks],
+        )  # fmt: skip
         write_image(args.sheet, sheet)
         print(f"wrote {args.sheet} ({len(picks)} frames, every {args.every})")
     return 0

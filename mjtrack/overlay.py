@@ -21,6 +21,11 @@ def outline_mask(body: np.ndarray) -> np.ndarray:
     return edge
 
 
+#: The outline's colour (RGB) for each frame status, as ``mjtrack plot`` marks them: a
+#: degraded frame orange, a lost one red.
+STATUS_COLOURS = {"ok": (255, 255, 255), "degraded": (255, 165, 0), "lost": (255, 0, 0)}
+
+
 def draw_outline(
     image: np.ndarray,
     model: BodyModel,

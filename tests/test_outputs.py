@@ -154,6 +154,18 @@ def test_plot_and_overlay_sheet_have_the_stated_size(tracked, tmp_path):
                  "--sheet", str(sheet), "--every", "10", "-q"]) == 0  # fmt: skip
     img = cv2.imread(str(sheet))
     assert img.shape == (240, 4 * 320, 3)  # frames 0, 10, 20, 30 in one row of four
+    # The outline takes the frame's status colour, as the plot marks it: frame 10 said lost.
+    status = np.asarray(res["status"]).astype("U8")  # (a run all "ok" has them as U2)
+    status[10] = "lost"
+    lost = tmp_path / "lost.npz"
+    np.savez(lost, **{**res, "status": status})
+    assert main(["overlay", str(seq), "--result", str(lost), "-o", str(tmp_path / "l.mp4"),
+                 "--sheet", str(sheet), "--every", "10", "-q"]) == 0  # fmt: skip
+    tiles = np.split(cv2.imread(str(sheet)).astype(int), 4, axis=1)  # BGR
+    red = [int(np.sum((t[..., 2] > 200) & (t[..., 1] < 60) & (t[..., 0] < 60))) for t in tiles]
+    white = [int(np.sum((t > 240).all(axis=2))) for t in tiles]
+    assert red[1] > 50 and red[0] == red[2] == red[3] == 0, red
+    assert white[1] < white[0] / 5, white
     from mjtrack.video import read_video_info
 
     assert read_video_info(video)[0] == 40
