@@ -21,8 +21,8 @@ def outline_mask(body: np.ndarray) -> np.ndarray:
     return edge
 
 
-#: The outline's colour (RGB) for each frame status, as ``mjtrack plot`` marks them: a
-#: degraded frame orange, a lost one red.
+#: The outline's colour (RGB) for each frame status; ``mjtrack plot`` marks the frames in
+#: these colours too: a degraded frame orange, a lost one red.
 STATUS_COLOURS = {"ok": (255, 255, 255), "degraded": (255, 165, 0), "lost": (255, 0, 0)}
 
 

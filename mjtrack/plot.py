@@ -10,6 +10,7 @@ import numpy as np
 from .errors import MjtrackError
 from .io import atomic_path
 from .model import HINGE, BodyModel
+from .overlay import STATUS_COLOURS
 
 
 def plot_result(result: dict, out: str | Path, *, truth: dict | None = None,
@@ -89,7 +90,8 @@ def plot_result(result: dict, out: str | Path, *, truth: dict | None = None,
     axes[4].set_xlabel("time (s)")
     for ax in axes:
         ax.grid(alpha=0.3)
-        for name, colour in (("degraded", "orange"), ("lost", "red")):
+        for name in ("degraded", "lost"):  # (in the overlay's colours)
+            colour = tuple(c / 255 for c in STATUS_COLOURS[name])
             for tt in t[status == name]:
                 ax.axvline(tt, color=colour, alpha=0.15, lw=2)
     fig.tight_layout()
