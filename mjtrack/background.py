@@ -168,6 +168,43 @@ def iou(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.logical_and(a, b).sum() / union) if union else 1.0
 
 
+def outline_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Mean distance (pixels) between the outlines of masks ``a`` and ``b`` (H, W), both ways.
+
+    Each outline pixel (a mask pixel with a 4-neighbour outside it) is taken at its distance
+    to the other mask's outline; the mean over both outlines. 0 for equal masks, NaN where
+    either is empty. Unlike the IoU it does not depend on the person's size in pixels: a
+    disc grown by k pixels is k pixels away.
+    """
+    if not a.any() or not b.any():
+        return float("nan")
+    la, lb = _outline(a), _outline(b)
+    to_a = cv2.distanceTransform((~la).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    to_b = cv2.distanceTransform((~lb).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return float((to_b[la].sum() + to_a[lb].sum()) / (la.sum() + lb.sum()))
+
+
+def pixel_cost(mask: np.ndarray) -> float:
+    """What a pixel of outline error all round costs in IoU for ``mask`` (H, W): 1 less the
+    IoU of the mask with itself grown by a pixel (NaN where empty). A small person's IoU
+    falls fast: a silhouette 250 pixels tall loses about 0.12 a pixel, one 400 tall 0.05."""
+    if not mask.any():
+        return float("nan")
+    grown = cv2.dilate(mask.astype(np.uint8), _CROSS).astype(bool)
+    return 1.0 - iou(mask, grown)
+
+
+#: The 4-neighbourhood, as OpenCV's structuring element.
+_CROSS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], np.uint8)
+
+
+def _outline(mask: np.ndarray) -> np.ndarray:
+    """The pixels of ``mask`` with a 4-neighbour outside it (the image's edge counts as
+    outside)."""
+    inner = cv2.erode(mask.astype(np.uint8), _CROSS, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    return mask & ~inner.astype(bool)
+
+
 #: How much of the person a frame shows (:class:`SilhouetteScores` ``view``).
 OUT_OF_VIEW, PARTLY_IN_VIEW, IN_VIEW = 0, 1, 2
 
@@ -184,18 +221,27 @@ class SilhouetteScores:
     view : (T,) ndarray of int
         IN_VIEW where the person shows whole, PARTLY_IN_VIEW where their pixels touch the
         image's edge, OUT_OF_VIEW where there are none.
+    outline : (T,) ndarray
+        Mean distance between the two outlines, pixels (:func:`outline_distance`; NaN where
+        either silhouette is empty).
+    pixel_cost : (T,) ndarray
+        The IoU a pixel of outline error all round costs at the person's size in the frame
+        (:func:`pixel_cost`; NaN where there is no person).
     """
 
     frames: np.ndarray
     iou: np.ndarray
     view: np.ndarray
+    outline: np.ndarray
+    pixel_cost: np.ndarray
 
     def csv(self) -> str:
-        """One line per frame: ``frame,iou,view`` (view: "in", "partly" or "out")."""
+        """One line per frame: ``frame,iou,view,outline_px`` (view: "in", "partly" or "out";
+        outline_px empty where either silhouette is)."""
         names = {IN_VIEW: "in", PARTLY_IN_VIEW: "partly", OUT_OF_VIEW: "out"}
-        lines = ["frame,iou,view"] + [
-            f"{int(f)},{u:.4f},{names[int(v)]}"
-            for f, u, v in zip(self.frames, self.iou, self.view, strict=True)
+        lines = ["frame,iou,view,outline_px"] + [
+            f"{int(f)},{u:.4f},{names[int(v)]},{'' if np.isnan(d) else f'{d:.2f}'}"
+            for f, u, v, d in zip(self.frames, self.iou, self.view, self.outline, strict=True)
         ]
         return "\n".join(lines) + "\n"
 
@@ -206,6 +252,7 @@ class SilhouetteScores:
         if whole.any():
             f, u = self.frames[whole], self.iou[whole]
             low = f[u < 0.6]
+            d = self.outline[whole]
             lines += [
                 f"person in view       {len(f)} frames ({f[0]} to {f[-1]})",
                 f"silhouette IoU       mean {u.mean():.3f}, min {u.min():.3f} "
@@ -213,6 +260,12 @@ class SilhouetteScores:
                 f"frames under 0.6     {len(low)}"
                 + (f": {', '.join(map(str, low[:20]))}" if len(low) else ""),
             ]
+            if np.isfinite(d).any():  # (NaN where the model is out of the image)
+                lines.append(
+                    f"outline distance     mean {np.nanmean(d):.2f} px, max {np.nanmax(d):.2f} "
+                    f"(frame {int(f[np.nanargmax(d)])}); a pixel of it all round costs "
+                    f"{np.median(self.pixel_cost[whole]):.3f} IoU here (median frame)"
+                )
         else:
             lines.append("person in view       no frame shows the whole person")
         part = self.view == PARTLY_IN_VIEW
@@ -243,7 +296,7 @@ def silhouette_iou(seq, result: dict, *, progress=None) -> SilhouetteScores:
     maps = RaycastMaps(model)
     w, h = (int(v) for v in result["camera_size"])
     frames = np.asarray(result["frames"], dtype=np.int64)
-    out = np.empty(len(frames))
+    out, outline, cost = (np.empty(len(frames)) for _ in range(3))
     view = np.empty(len(frames), np.int64)
     for i, f in enumerate(frames):
         cam = Camera(
@@ -252,8 +305,10 @@ def silhouette_iou(seq, result: dict, *, progress=None) -> SilhouetteScores:
         silhouette = maps(model.kinematics(result["qpos"][i]), cam).body >= 0
         mask = masks(int(f))
         out[i] = iou(silhouette, mask)
+        outline[i] = outline_distance(silhouette, mask)
+        cost[i] = pixel_cost(mask)
         edge = mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any()
         view[i] = OUT_OF_VIEW if not mask.any() else PARTLY_IN_VIEW if edge else IN_VIEW
         if progress is not None:
             progress(i + 1)
-    return SilhouetteScores(frames, out, view)
+    return SilhouetteScores(frames, out, view, outline, cost)

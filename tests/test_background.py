@@ -85,24 +85,52 @@ def test_silhouette_iou_of_a_fixed_camera_sequence(tmp_path, capsys):
     assert scores.iou.shape == (40,) and (scores.view == IN_VIEW).all()
     assert scores.iou.mean() > 0.8 and scores.iou.min() > 0.6
     # The far limbs are not tracked (they stay as they start): the tracked outline covers less.
-    tracked = silhouette_iou(seq, arrays).iou
+    tracked_scores = silhouette_iou(seq, arrays)
+    tracked = tracked_scores.iou
     assert 0.6 < tracked.mean() < scores.iou.mean()
+    # ... and lies farther from the person's outline; the mask's own noise is under a pixel
+    assert scores.outline.mean() < 1.0 < tracked_scores.outline.mean()
+    assert np.all((scores.pixel_cost > 0.05) & (scores.pixel_cost < 0.3))  # (0.14-0.19 here)
     from mjtrack.run import write_result
 
     write_result(tmp_path / "r.npz", arrays)
     csv_path = tmp_path / "iou.csv"
     assert main(["iou", str(seq_dir), str(tmp_path / "r.npz"), "-q", "--csv", str(csv_path)]) == 0
-    assert "silhouette IoU" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "silhouette IoU" in out and "outline distance" in out
     # the per-frame CSV holds what the summary was taken from
     lines = csv_path.read_text().splitlines()
-    assert lines[0] == "frame,iou,view" and len(lines) == 41
+    assert lines[0] == "frame,iou,view,outline_px" and len(lines) == 41
     rows = [line.split(",") for line in lines[1:]]
     assert [int(r[0]) for r in rows] == list(range(40)) and {r[2] for r in rows} == {"in"}
     np.testing.assert_allclose([float(r[1]) for r in rows], tracked, atol=1e-4)
+    np.testing.assert_allclose([float(r[3]) for r in rows], tracked_scores.outline, atol=0.01)
     assert main(["iou", str(seq_dir), str(tmp_path / "r.npz"), "-q",
                  "--csv", str(tmp_path / "no" / "iou.csv")]) == 2  # fmt: skip
     out = capsys.readouterr()
     assert "does not exist" in out.err and "silhouette IoU" not in out.out  # checked first
+
+
+def _disc(radius: float, centre=(60.0, 50.0), shape=(100, 120)) -> np.ndarray:
+    y, x = np.mgrid[: shape[0], : shape[1]]
+    return (x - centre[0]) ** 2 + (y - centre[1]) ** 2 <= radius**2
+
+
+def test_outline_distance_is_how_far_apart_the_outlines_lie():
+    from mjtrack.background import outline_distance, pixel_cost
+
+    assert outline_distance(_disc(30), _disc(30)) == 0.0
+    for grow in (1, 3, 6):  # concentric: every outline point is `grow` pixels from the other
+        assert outline_distance(_disc(30), _disc(30 + grow)) == pytest.approx(grow, abs=0.25)
+    # a shift by s: the outlines lie (2 / pi) s apart on average, both ways
+    shifted = outline_distance(_disc(30), _disc(30, centre=(64.0, 50.0)))
+    assert shifted == pytest.approx(2 / np.pi * 4, rel=0.15)
+    assert np.isnan(outline_distance(_disc(30), np.zeros((100, 120), bool)))
+    # A pixel all round costs a disc of radius r about 2 / r of its IoU: twice as much for
+    # half the size, which the IoU alone does not tell.
+    small, large = pixel_cost(_disc(15)), pixel_cost(_disc(30))
+    assert small == pytest.approx(2 / 15, rel=0.2) and large == pytest.approx(2 / 30, rel=0.2)
+    assert np.isnan(pixel_cost(np.zeros((5, 5), bool)))
 
 
 @pytest.fixture(scope="module")
