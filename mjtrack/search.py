@@ -48,7 +48,14 @@ LIMB_FOUND = 0.8
 LIMB_GAIN = 0.3
 LIMB_STEP = math.radians(10.0)
 LIMB_CANDIDATES = 4
-#: ... where at least this share of the points the start frame saw of it are seen.
+#: ... where at least this share of the points the start frame saw of it are seen. A leg's
+#: print is scored by the lower of two correlations, the thigh's and the shin's with the foot
+#: (each over its own points): pooled, a thigh that fits hid a shin that did not. The CMU run
+#: with clutter at 320x240 held its near knee at its range's end, 140 degrees, for 14 frames
+#: while the true one went from 110 to 28: the pooled print near the model's pose correlated
+#: 0.65-0.74 (the thigh's 0.8-0.9, the shin's -0.3 to 0.1), so the leg was "kept" without a
+#: search (MPJPE 51.8 mm; scored apart, 29.6). The mean of the two was not enough: a shin
+#: folded back 60 degrees over a textured scene still correlated 0.27, beside the thigh's 1.
 LIMB_SEEN = 0.5
 #: A leg searched for in vain is searched for again in every frame up to LIMB_PATIENCE (s)
 #: after the first vain search of a row: a leg caught on a staircase's pattern may show its
@@ -60,22 +67,35 @@ LIMB_PATIENCE = 0.5
 LIMB_WAIT = 0.1
 
 
+def _ncc(a: np.ndarray, b: np.ndarray) -> float:
+    """Normalised cross-correlation of two (n,) arrays."""
+    a, b = a - a.mean(), b - b.mean()
+    return float(np.sum(a * b) / (np.sqrt(np.sum(a * a) * np.sum(b * b)) + 1e-9))
+
+
 class LimbSearch:
     """The re-acquisition of links back in view and the search for legs off the person."""
 
-    def _print_match(self, q: np.ndarray, ref: Samples, camera: Camera, stack, values):
+    def _print_match(self, q: np.ndarray, ref: Samples, camera: Camera, stack, values,
+                     parts: np.ndarray | None = None) -> tuple[float, int]:  # fmt: skip
         """How well frame t+1 (``stack``, smoothed) shows the start frame's print ``values``
         (N,) of the anchor points ``ref`` (a subset of ``self._ref``) at pose ``q``: their
         normalised cross-correlation over the points the camera sees there, and how many it
-        sees."""
+        sees. With ``parts`` (N,) int, the lowest of each part's own correlation, over the
+        parts the camera sees REACQUIRE_POINTS points of (-1 where it sees none so)."""
         uv, ok = self._seen_at_pose(ref, q, camera)
         n = int(ok.sum())
         if n < REACQUIRE_POINTS:
             return -1.0, n
-        a = values[ok]
-        b = bilinear(stack, uv[ok])[0][:, 0]
-        a, b = a - a.mean(), b - b.mean()
-        return float(np.sum(a * b) / (np.sqrt(np.sum(a * a) * np.sum(b * b)) + 1e-9)), n
+        seen = np.flatnonzero(ok)
+        b = bilinear(stack, uv[seen])[0][:, 0]
+        a = values[seen]
+        if parts is None:
+            return _ncc(a, b), n
+        labels = parts[seen]
+        scores = [_ncc(a[labels == k], b[labels == k]) for k in np.unique(labels)
+                  if np.sum(labels == k) >= REACQUIRE_POINTS]  # fmt: skip
+        return (min(scores) if scores else -1.0), n
 
     def _print_values(self, sigma: float) -> np.ndarray:
         """The start frame's print (N,) at the anchor points, smoothed by ``sigma``."""
@@ -153,7 +173,8 @@ class LimbSearch:
         where the model has the leg, frame t+1 does not show it (a correlation under
         LIMB_LOST at the coarsest scale, see :meth:`_print_match`). Then the hip's flexion
         and the knee are searched over their ranges, LIMB_STEP apart, scored by the print of
-        the thigh and the links below it at the coarsest scale. The LIMB_CANDIDATES best are
+        the thigh and that of the links below it (the lower of the two correlations, see
+        LIMB_SEEN) at the coarsest scale. The LIMB_CANDIDATES best are
         refined there (a third of the step) and then at the finest scale, where the print
         peaks sharply (a ninth). Where the best shows it with a correlation of LIMB_FOUND,
         and LIMB_GAIN more than the pose a ninth of a step or two from the current one does,
@@ -214,13 +235,15 @@ class LimbSearch:
         base = p.q_t[m.jnt_qposadr[jnts]]  # (hinges: a step moves them by vel)
         ref = self._ref.subset(rows)
         values = {sigma: v[rows] for sigma, v in values.items()}
+        # The thigh (0) and the shin with the foot (1) are scored apart (see LIMB_SEEN).
+        parts = np.isin(ref.bodies, self._subtree[self._param_body[pair[1]]]).astype(int)
 
         def match(angles, lv: Level) -> tuple[float, int]:
             trial = vel.copy()
             if angles is not None:
                 trial[list(pair)] = np.asarray(angles) - base
             q = self._moved(p.q_t, trial)
-            return self._print_match(q, ref, p.cam1, lv.stack1, values[lv.sigma])
+            return self._print_match(q, ref, p.cam1, lv.stack1, values[lv.sigma], parts)
 
         def score(a: float, b: float, lv: Level = coarse) -> tuple[float, float, float]:
             ncc, n = match((a, b), lv)

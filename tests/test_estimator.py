@@ -173,6 +173,27 @@ def test_a_leg_off_the_person_is_found_where_its_start_print_is(body_model, scen
         assert err > 15.0, err
 
 
+@pytest.mark.parametrize("knee_off", [60, 80])
+def test_a_leg_with_its_thigh_in_place_and_its_shin_off_is_searched_for(
+    body_model, scene, knee_off
+):
+    """The near knee folded far off (toward its range's end) with the thigh where it is: the
+    thigh's print shows, the shin's does not. Scored by the lower of the two (LIMB_SEEN),
+    the leg is searched for and its knee found; pooled over the leg's points, or averaged
+    over the two, the thigh's print hid the shin's and the leg was not searched for."""
+    pset = resolve(body_model, "walk", side="right")
+    q0, _, _, img0, _, cam = two_frames(body_model, scene, pset, {})
+    knee = body_model.model.joint("right_knee").qposadr[0]
+    wrong = q0.copy()
+    wrong[knee] += math.radians(knee_off)
+    body_model.clip_to_range(wrong)
+    tracker = Tracker(body_model, pset, options=TrackOptions(reacquire=False))
+    tracker.begin(img0, q0, cam)  # the start frame, aligned
+    zero = np.zeros(len(pset))
+    q1, _, _ = tracker.step(1, wrong, (img0, img0), (cam, cam), zero, keys=(0, 0))
+    assert abs(math.degrees(q1[knee] - q0[knee])) < 4.0, math.degrees(q1[knee] - q0[knee])
+
+
 def test_a_leg_that_shows_its_print_near_where_it_is_is_not_searched_for(
     body_model, scene, monkeypatch
 ):
@@ -330,7 +351,8 @@ def test_points_another_part_hides_in_the_next_frame_are_left_out(body_model, sc
 def test_a_knee_that_reverses_is_solved_again_from_a_stop(body_model, scene, stop_rise):
     """The near knee straightens by 8 degrees while the prediction has it bend on by 10: the
     solve from the prediction leaves the capture range the way it goes; with the residual
-    risen, the re-solve from a stop finds the knee (and is taken)."""
+    risen, the re-solve from a stop finds the knee (and is taken). The search for a leg off
+    the person is off: it finds this knee too, by the shin's print."""
     render, cam = scene
     pose = {"root_z": 0.93, "right_hip_flex": 30, "left_hip_flex": -10}
     q0, q1, bent = (body_model.qpos_from_named({**pose, "right_knee": k}, degrees=True)
@@ -340,8 +362,8 @@ def test_a_knee_that_reverses_is_solved_again_from_a_stop(body_model, scene, sto
     mujoco.mj_differentiatePos(body_model.model, dq, 1.0, q0, bent)
     img0, img1 = render(q0), render(q1)
     # (a clean rendered pair has a residual under the default floor of the running level)
-    tracker = Tracker(body_model, pset, options=TrackOptions(stop_rise=stop_rise,
-                                                             residual_floor=0.5))  # fmt: skip
+    options = TrackOptions(stop_rise=stop_rise, residual_floor=0.5, find_limbs=False)
+    tracker = Tracker(body_model, pset, options=options)
     tracker.begin(img0, q0, cam)
     tracker._residual_level = [1.0] * 10  # the level of the frames before
     q, _, log = tracker.step(1, q0, (img0, img1), (cam, cam), pset.velocity(body_model, q0, dq),
