@@ -173,8 +173,8 @@ def outline_distance(a: np.ndarray, b: np.ndarray) -> float:
 
     Each outline pixel (a mask pixel with a 4-neighbour outside it) is taken at its distance
     to the other mask's outline; the mean over both outlines. 0 for equal masks, NaN where
-    either is empty. Unlike the IoU it does not depend on the person's size in pixels: a
-    disc grown by k pixels is k pixels away.
+    either is empty. Unlike the IoU's loss, it does not shrink as the person grows: a disc
+    grown by k pixels is k pixels away at any radius.
     """
     if not a.any() or not b.any():
         return float("nan")
@@ -187,7 +187,8 @@ def outline_distance(a: np.ndarray, b: np.ndarray) -> float:
 def pixel_cost(mask: np.ndarray) -> float:
     """What a pixel of outline error all round costs in IoU for ``mask`` (H, W): 1 less the
     IoU of the mask with itself grown by a pixel (NaN where empty). A small person's IoU
-    falls fast: a silhouette 250 pixels tall loses about 0.12 a pixel, one 400 tall 0.05."""
+    falls fast: the shared run's masks (185 pixels tall) lose about 0.09 a pixel, the
+    walk's (376 tall) 0.04."""
     if not mask.any():
         return float("nan")
     grown = cv2.dilate(mask.astype(np.uint8), _CROSS).astype(bool)
