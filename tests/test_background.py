@@ -133,6 +133,17 @@ def test_outline_distance_is_how_far_apart_the_outlines_lie():
     assert np.isnan(pixel_cost(np.zeros((5, 5), bool)))
 
 
+def test_a_model_out_of_the_image_has_no_outline_distance():
+    from mjtrack.background import OUT_OF_VIEW, SilhouetteScores
+
+    nan = float("nan")
+    scores = SilhouetteScores(np.array([3, 4]), np.array([0.0, 1.0]),
+                              np.array([IN_VIEW, OUT_OF_VIEW]), np.array([nan, nan]),
+                              np.array([0.1, nan]))  # fmt: skip
+    assert "outline distance" not in scores.summary()  # (the model missed the person)
+    assert scores.csv().splitlines()[1:] == ["3,0.0000,in,", "4,1.0000,out,"]
+
+
 @pytest.fixture(scope="module")
 def fixed_camera_walk(tmp_path_factory):
     """A 60-frame synthetic walk past a fixed camera (profile side): its folder."""
