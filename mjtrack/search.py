@@ -52,8 +52,8 @@ LIMB_CANDIDATES = 4
 #: print is scored by the lower of two correlations, the thigh's and the shin's with the foot
 #: (each over its own points): pooled, a thigh that fits hid a shin that did not. The CMU run
 #: with clutter at 320x240 held its near knee at its range's end, 140 degrees, for 14 frames
-#: while the true one went from 110 to 28: the pooled print near the model's pose correlated
-#: 0.65-0.74 (the thigh's 0.8-0.9, the shin's -0.3 to 0.1), so the leg was "kept" without a
+#: while the true one went from 110 to 26: the pooled print near the model's pose correlated
+#: 0.57-0.74 (the thigh's 0.77-0.91, the shin's -0.3 to 0.1), so the leg was "kept" without a
 #: search (MPJPE 51.8 mm; scored apart, 29.6). The mean of the two was not enough: a shin
 #: folded back 60 degrees over a textured scene still correlated 0.27, beside the thigh's 1.
 LIMB_SEEN = 0.5
