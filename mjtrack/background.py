@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 
 from .errors import MjtrackError
+from .overlay import outline_mask
 
 
 @dataclasses.dataclass(frozen=True)
@@ -171,14 +172,15 @@ def iou(a: np.ndarray, b: np.ndarray) -> float:
 def outline_distance(a: np.ndarray, b: np.ndarray) -> float:
     """Mean distance (pixels) between the outlines of masks ``a`` and ``b`` (H, W), both ways.
 
-    Each outline pixel (a mask pixel with a 4-neighbour outside it) is taken at its distance
-    to the other mask's outline; the mean over both outlines. 0 for equal masks, NaN where
+    Each outline pixel (a mask pixel with a 4-neighbour outside it, as
+    :func:`overlay.outline_mask` draws it; the image's edge is not an outline) is taken at its
+    distance to the other mask's outline; the mean over both outlines. 0 for equal masks, NaN where
     either is empty. Unlike the IoU's loss, it does not shrink as the person grows: a disc
     grown by k pixels is k pixels away at any radius.
     """
     if not a.any() or not b.any():
         return float("nan")
-    la, lb = _outline(a), _outline(b)
+    la, lb = (outline_mask(np.where(m, 0, -1)) for m in (a, b))
     to_a = cv2.distanceTransform((~la).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     to_b = cv2.distanceTransform((~lb).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     return float((to_b[la].sum() + to_a[lb].sum()) / (la.sum() + lb.sum()))
@@ -197,13 +199,6 @@ def pixel_cost(mask: np.ndarray) -> float:
 
 #: The 4-neighbourhood, as OpenCV's structuring element.
 _CROSS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], np.uint8)
-
-
-def _outline(mask: np.ndarray) -> np.ndarray:
-    """The pixels of ``mask`` with a 4-neighbour outside it (the image's edge counts as
-    outside)."""
-    inner = cv2.erode(mask.astype(np.uint8), _CROSS, borderType=cv2.BORDER_CONSTANT, borderValue=0)
-    return mask & ~inner.astype(bool)
 
 
 #: How much of the person a frame shows (:class:`SilhouetteScores` ``view``).
