@@ -113,9 +113,15 @@ class Camera:
     def image_of(self, pc: np.ndarray) -> np.ndarray:
         """Camera coordinates (N, 3), m, to pixel coordinates (N, 2); NaN behind the camera."""
         z = pc[:, 2:3]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            uv = self.focal * pc[:, :2] / z + np.asarray(self.centre)
-        uv[z[:, 0] <= 1e-9] = np.nan
+        behind = z[:, 0] <= 1e-9
+        if behind.any():
+            with np.errstate(divide="ignore", invalid="ignore"):
+                uv = self.focal * pc[:, :2] / z + np.asarray(self.centre)
+            uv[behind] = np.nan
+            return uv
+        uv = self.focal * pc[:, :2]  # in place from here: the tracker projects a lot
+        uv /= z
+        uv += np.asarray(self.centre)
         return uv
 
     def rays(self, uv: np.ndarray) -> np.ndarray:

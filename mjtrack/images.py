@@ -67,11 +67,14 @@ def bilinear(stack: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     """
     H, W = stack.shape[:2]
     u, v = uv[:, 0], uv[:, 1]
-    valid = np.isfinite(u) & np.isfinite(v) & (u >= 0) & (v >= 0) & (u <= W - 1) & (v <= H - 1)
-    mapx = np.where(valid, u, 0.0).astype(np.float32)[:, None]
-    mapy = np.where(valid, v, 0.0).astype(np.float32)[:, None]
+    # (A comparison with NaN is false: NaN points are not valid either.)
+    valid = (u >= 0) & (v >= 0) & (u <= W - 1) & (v <= H - 1)
+    every = bool(valid.all())
+    mapx = (u if every else np.where(valid, u, 0.0)).astype(np.float32)[:, None]
+    mapy = (v if every else np.where(valid, v, 0.0)).astype(np.float32)[:, None]
     # OpenCV's remap interpolates all channels in one pass (fixed-point weights, 1/32 pixel).
     out = cv2.remap(stack, mapx, mapy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     out = out.reshape(len(u), -1).astype(np.float64)
-    out[~valid] = 0.0
+    if not every:
+        out[~valid] = 0.0
     return out, valid

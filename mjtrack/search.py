@@ -263,7 +263,10 @@ class LimbSearch:
         # LIMB_GAIN better (a correlation is at most 1): the search could only keep the leg,
         # so it is not made.
         step = LIMB_STEP / 9
-        fine_now = around(score(*(base + vel[list(pair)]), fine), step, fine)[0]
+        centre = score(*(base + vel[list(pair)]), fine)
+        if centre[0] + LIMB_GAIN > 1.0:  # (then so is the best near it: not searched round)
+            return None, "kept"
+        fine_now = around(centre, step, fine)[0]
         if fine_now + LIMB_GAIN > 1.0:
             return None, "kept"
         grid = [np.arange(lo[k], hi[k] + 1e-9, LIMB_STEP) for k in range(2)]

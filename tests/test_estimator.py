@@ -200,7 +200,8 @@ def test_a_leg_that_shows_its_print_near_where_it_is_is_not_searched_for(
     """The search over a leg's hip and knee is made only where some pose could show its
     print LIMB_GAIN better than near the current one: with the leg where it is (its print
     shows with a correlation near 1) and the lost threshold raised so that the search is
-    entered, the leg is kept after the look near its pose alone, not the grid's hundreds."""
+    entered, the leg is kept after the look at its pose alone (there the print shows better
+    than 1 - LIMB_GAIN, so no pose can beat it by LIMB_GAIN), not the grid's hundreds."""
     pset = resolve(body_model, "walk", side="right")
     q0, _, _, img0, _, cam = two_frames(body_model, scene, pset, {})
     monkeypatch.setattr("mjtrack.search.LIMB_LOST", 1.01)  # "lost" wherever it is
@@ -212,8 +213,8 @@ def test_a_leg_that_shows_its_print_near_where_it_is_is_not_searched_for(
     zero = np.zeros(len(pset))
     q1, _, _ = tracker.step(1, q0, (img0, img0), (cam, cam), zero, keys=(0, 0))
     n_legs = len(tracker._limb_pairs)
-    # Per leg: the look where the model has it, and 1 + 25 near its pose at the finest scale.
-    assert len(calls) == n_legs * 27, len(calls)
+    # Per leg: the look where the model has it, and the one at its pose at the finest scale.
+    assert len(calls) == n_legs * 2, len(calls)
     assert not any(tracker._leg_off), tracker._leg_off
     assert np.abs(q1 - q0).max() < math.radians(1.0)
 
