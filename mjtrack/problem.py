@@ -93,18 +93,28 @@ class Level:
     stack_sil: np.ndarray | None  # frame t+1's signed distance to the person, smoothed
     sigma: float  # the smoothing of stack1 (and of the templates), pixels
 
-    @classmethod
-    def make(cls, samples, template, stack1, eq_w, stride, sigma, stack_sil=None):
+    @staticmethod
+    def layout(samples: Samples, stride: int) -> tuple:
+        """Which of ``samples`` a scale with every ``stride``-th of them takes, in what order,
+        and what their kinds are: (idx, their Samples, kinds, anchor, anchor_parts, groups),
+        as :meth:`make` uses them. Scales of the same stride share it."""
         idx = np.arange(0, len(samples), stride)
-        # The keypoint rows are few and each says something of its own: all at every scale.
-        idx = np.union1d(idx, np.flatnonzero(samples.kind == 4))
+        if stride > 1:  # the keypoint rows are few and each says something of its own: all
+            idx = np.union1d(idx, np.flatnonzero(samples.kind == 4))  # at every scale
         idx = idx[np.argsort(samples.bodies[idx], kind="stable")]  # a body's rows together
         sub = samples.subset(idx)
         kinds = tuple((k, sub.kind == k) for k in (0, 1, 2, 3, 4) if np.any(sub.kind == k))
         anchor = sub.kind == 1
         parts = np.unique(sub.groups[anchor], return_inverse=True)[1]
-        return cls(sub, template[idx], stack1, eq_w[idx], anchor, kinds, group_rows(sub.bodies),
-                   parts, sub.kind == 2, sub.kind >= 3, stack_sil, sigma)  # fmt: skip
+        return idx, sub, kinds, anchor, parts, group_rows(sub.bodies)
+
+    @classmethod
+    def make(cls, samples, template, stack1, eq_w, stride, sigma, stack_sil=None, layout=None):
+        """The level of every ``stride``-th sample (``layout``: :meth:`layout` of the same
+        samples and stride, where the caller has it)."""
+        idx, sub, kinds, anchor, parts, groups = layout or cls.layout(samples, stride)
+        return cls(sub, template[idx], stack1, eq_w[idx], anchor, kinds, groups, parts,
+                   sub.kind == 2, sub.kind >= 3, stack_sil, sigma)  # fmt: skip
 
 
 @dataclasses.dataclass

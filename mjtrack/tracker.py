@@ -1007,14 +1007,13 @@ class Tracker(LimbSearch, PersonRows):
         order = np.random.default_rng([o.seed, frame, 2]).permutation(n)
         samples = samples.subset(order)
         scales = len(rows.sigmas)
+        strides = [o.coarse_stride ** (scales - 1 - i) for i in range(scales)]
+        layouts = {st: Level.layout(samples, st) for st in set(strides)}
         levels = [
-            Level.make(
-                samples, t[order], s1, eq_w[order], o.coarse_stride ** (scales - 1 - i), sigma, sil
-            )  # fmt: skip
-            for i, (t, s1, sil, sigma) in enumerate(
-                zip(rows.templates, rows.stacks1, rows.stacks_sil, rows.sigmas, strict=True)
-            )
-        ]
+            Level.make(samples, t[order], s1, eq_w[order], st, sigma, sil, layouts[st])
+            for st, t, s1, sil, sigma in zip(strides, rows.templates, rows.stacks1,
+                                             rows.stacks_sil, rows.sigmas, strict=True)
+        ]  # fmt: skip
         L, b, c, q_dof, self.mirror = self.priors.rows(self._history, self.gait, q_t, hidden)
         if prediction is None and o.predict:
             # No prediction (the first frame): the body's shift between the frames, found by
