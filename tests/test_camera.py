@@ -38,6 +38,32 @@ def test_back_projection_inverts_projection():
 
 def test_behind_the_camera_is_nan():
     assert np.isnan(cam().project(np.array([[0, -4, 1.0]]))).all()
+    # Among points in front, those behind are NaN and the others project as alone.
+    c = cam()
+    front = np.array([[0.1, 0.2, 1.0], [-0.3, 0.0, 1.5]])
+    both = c.project(np.concatenate([front, [[0, -4, 1.0]]]))
+    np.testing.assert_array_equal(both[:2], c.project(front))
+    assert np.isfinite(both[:2]).all() and np.isnan(both[2]).all()
+
+
+def test_bilinear_samples_inside_the_image_and_zeroes_the_rest():
+    """A linear ramp is sampled exactly (to OpenCV's 1/32-pixel weights); points outside the
+    image, NaN or infinite are not valid and read as zero."""
+    from mjtrack.images import bilinear
+
+    h, w = 20, 30
+    vv, uu = np.mgrid[0:h, 0:w].astype(np.float32)
+    stack = np.dstack([uu, vv, uu + 2 * vv])
+    inside = np.array([[0.0, 0.0], [3.25, 7.5], [w - 1.0, h - 1.0], [12.5, 0.75]])
+    val, ok = bilinear(stack, inside)
+    assert ok.all()
+    np.testing.assert_allclose(val, np.c_[inside, inside[:, 0] + 2 * inside[:, 1]], atol=1 / 16)
+    bad = np.array([[np.nan, 3.0], [3.0, np.nan], [np.inf, 3.0], [-np.inf, 3.0], [-0.5, 3.0],
+                    [w - 0.5, 3.0], [3.0, h - 0.5]])  # fmt: skip
+    val, ok = bilinear(stack, np.concatenate([inside, bad]))
+    assert ok[: len(inside)].all() and not ok[len(inside) :].any()
+    assert (val[len(inside) :] == 0).all()
+    np.testing.assert_allclose(val[: len(inside)], bilinear(stack, inside)[0])
 
 
 def test_bad_cameras_are_reported():
