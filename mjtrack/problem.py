@@ -150,22 +150,24 @@ class Problem:
         e0 = self.pose_L @ self.q_dof - self.pose_b
         return LP, e0, np.diag(self.prior_c) + LP.T @ (self.pose_c[:, None] * LP)
 
-    def prior(self, vel: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        """Prior energy at ``vel``, its Hessian (k, k) and half-gradient (k,)."""
+    def prior(self, vel: np.ndarray, *, gradient: bool = True):
+        """Prior energy at ``vel``, its Hessian (k, k) and half-gradient (k,); with
+        ``gradient=False`` the energy alone (and None, None), as an evaluation needs it."""
         d = vel - self.r_prior
         LP, e0, H = self._pose_terms
         e = LP @ vel + e0
         energy = float(np.sum(self.prior_c * d * d) + np.sum(self.pose_c * e * e))
-        g = self.prior_c * d + LP.T @ (self.pose_c * e)
+        g = self.prior_c * d + LP.T @ (self.pose_c * e) if gradient else None
         if self.floor_c > 0 and len(self.floor_h):
             h = self.floor_h + self.floor_J @ vel
             below = h < 0  # one-sided: only feet through the floor count
             if below.any():
                 Jb = self.floor_J[below]
                 energy += self.floor_c * float(np.sum(h[below] ** 2))
-                H = H + self.floor_c * Jb.T @ Jb
-                g = g + self.floor_c * Jb.T @ h[below]
-        return energy, H, g
+                if gradient:
+                    H = H + self.floor_c * Jb.T @ Jb
+                    g = g + self.floor_c * Jb.T @ h[below]
+        return (energy, H, g) if gradient else (energy, None, None)
 
 
 @dataclasses.dataclass

@@ -739,7 +739,7 @@ class Tracker(LimbSearch, PersonRows):
         mean_loss = float(np.sum(wv * loss) / wsum)
         fw = wv * ~lv.anchor * ~lv.outline * ~lv.contour
         frame_loss = float(np.sum(fw * loss) / max(float(fw.sum()), 1e-12))
-        prior = p.prior(vel)[0]
+        prior = p.prior(vel, gradient=False)[0]
         return Estimate(vel, mean_loss + prior, frame_loss, mean_loss, rho, val[:, 1:], valid,
                      val[:, 0], points, d, scale, wsum)  # fmt: skip
 
