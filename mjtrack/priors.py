@@ -53,6 +53,11 @@ WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle"
 SWINGING = ("_hip_flex", "_shoulder_flex", "_elbow")
 #: ... for this long from the start of a run, s.
 ANTI_PHASE_TIME = 2.0
+#: The gait's period is found over the last GAIT_WINDOW seconds of the run, and the mirrored
+#: side reads the near side's recent values from them: a frame's cost does not grow with the
+#: run's length (over a whole 15-minute history, the period alone took 11 ms a frame), and a
+#: walker who changes pace is mirrored at the new one.
+GAIT_WINDOW = 20.0
 #: Joints (by name ending) whose mirror keeps the start pose's difference between the sides
 #: (half-period: far(t) = near(t - P/2) + far(0) - near(P/2); copy: far(t) = near(t) + far(0)
 #: - near(0)): a side view hardly sees them, so the near side's values are mostly its prior's,
@@ -241,29 +246,31 @@ class PosePriors:
         c += c_twist
         mode, period = mirror = self.mirror_mode(history, gait)
         if o.symmetry > 0 and mode != "off":
-            hist = np.asarray(history)
+            first = history[0]
+            recent = np.asarray(history[-round(GAIT_WINDOW * self.fps) :])  # (see GAIT_WINDOW)
             for i, (far_dof, near_qadr, body) in enumerate(self.pairs):
                 if hidden[body] <= 0.05 or (mode == "anti-phase" and i not in self._swinging):
                     continue
                 row = np.zeros(nv)
                 row[far_dof] = 1.0
-                far0 = float(hist[0, self._dof_qadr[far_dof]])  # the start pose's far value
+                far0 = float(first[self._dof_qadr[far_dof]])  # the start pose's far value
                 if mode == "copy":  # both sides alike: far minus near toward zero, or toward
                     # the start pose's difference (see MIRROR_OFFSET)
                     row[self._qadr_dof[near_qadr]] = -1.0
-                    target = self._offset(i, far0 - float(hist[0, near_qadr]))
+                    target = self._offset(i, far0 - float(first[near_qadr]))
                 elif mode == "anti-phase":  # no period yet: far plus near as in the start
                     row[self._qadr_dof[near_qadr]] = 1.0
-                    target = far0 + float(hist[0, near_qadr])
-                elif len(hist) >= period / 2 or gait is None:
+                    target = far0 + float(first[near_qadr])
+                elif len(history) >= period / 2 or gait is None:
                     # the near side's value half a period before frame t+1
-                    target = float(shifted(hist[:, near_qadr], len(hist) - period / 2))
+                    target = float(shifted(recent[:, near_qadr], len(recent) - period / 2))
                 else:  # (in a second pass) the first pass's, half a period after it
-                    target = float(shifted(gait[1][:, near_qadr], len(hist) + period / 2))
+                    target = float(shifted(gait[1][:, near_qadr], len(history) + period / 2))
                 if mode == "half-period" and i in self._offset_pairs | self._unequal_pairs:
                     # plus far(0) - near(P/2): the start pose's asymmetry (see MIRROR_OFFSET)
-                    near = gait[1] if gait is not None else hist
+                    near = gait[1] if gait is not None else history
                     if len(near) > period / 2:
+                        near = np.asarray(near[: math.ceil(period / 2) + 2])
                         target += self._offset(
                             i, far0 - float(shifted(near[:, near_qadr], period / 2))
                         )
@@ -349,7 +356,7 @@ class PosePriors:
         if o.mirror == "copy":
             return "copy", None
         lags = (max(2, int(0.4 * self.fps)), int(2.5 * self.fps))
-        hist = np.asarray(history)
+        hist = np.asarray(history[-round(GAIT_WINDOW * self.fps) :])
         if o.mirror == "auto" and self.stays_in_place(history, lags[0]):
             # Judged over the last two seconds: someone who stood and then walks off is a walker.
             return "copy", None
@@ -369,7 +376,7 @@ class PosePriors:
         walks = (
             o.mirror == "auto"
             and len(self._root_xy) == 2
-            and 3 < len(hist) <= ANTI_PHASE_TIME * self.fps
+            and 3 < len(history) <= ANTI_PHASE_TIME * self.fps
             and not self.stays_in_place(history)
         )
         return ("anti-phase", None) if walks else ("off", None)

@@ -215,3 +215,31 @@ def test_a_walkers_far_elbow_keeps_the_start_poses_asymmetry_only_where_it_is_la
     # left(0) - right(P/2) = 1.6 + held - (1.6 + 0.2 sin(pi)) = held
     near = 1.6 + 0.2 * np.sin(half)
     assert target == pytest.approx(near + (held if kept else 0.0), abs=0.01)
+
+
+def test_a_walker_who_changes_pace_is_mirrored_at_the_new_period(body_model):
+    # The period is found over the last GAIT_WINDOW seconds: half a minute at 40 frames a
+    # stride, then as long at 28; over the whole history the old pace would still count.
+    from mjtrack.priors import GAIT_WINDOW
+
+    priors, x = _full_priors(body_model)
+    knee = body_model.model.jnt_qposadr[body_model.joint_id("right_knee")]
+    history, phase = [], 0.0
+    for f in range(round(2 * GAIT_WINDOW * 30)):
+        phase += 2 * np.pi / (40.0 if f < GAIT_WINDOW * 30 else 28.0)
+        q = body_model.qpos_from_named({"root_z": 0.9})
+        q[x] = 1.2 * f / 30.0
+        q[knee] = 0.6 + 0.4 * np.sin(phase)
+        history.append(q)
+    mode, period = priors.mirror_mode(history, None)
+    assert mode == "half-period"
+    assert period == pytest.approx(28.0, abs=0.5)
+    # The far knee's target is the near one's value half a period before frame t+1.
+    from mjtrack.symmetry import shifted
+
+    hidden = np.ones(body_model.model.nbody)
+    L, b, _, _, _ = priors.rows(history, None, history[-1], hidden)
+    far = body_model.model.jnt_dofadr[body_model.joint_id("left_knee")]
+    (target,) = [t for row, t in zip(L, b, strict=True) if row[far] == 1.0 and row.sum() == 1.0]
+    near = np.array(history)[:, knee]
+    assert target == pytest.approx(float(shifted(near, len(near) - period / 2)), abs=1e-9)
