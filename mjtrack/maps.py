@@ -194,14 +194,16 @@ class MovedMaps:
         self._body = np.full((camera.height, camera.width), -1, np.int16)
         self._depth = np.full((camera.height, camera.width), np.inf, np.float32)
         self._known = np.zeros((camera.height, camera.width), bool)
-        self._base_boxes: dict = {}  # id(geoms) -> their box in the base pose
+        self._base_boxes: dict = {}  # geoms' ids (bytes) -> their box in the base pose
         self._last = None
 
     def _region(self, data: mujoco.MjData, geoms: np.ndarray) -> tuple[int, int, int, int]:
         """Where ``geoms`` project in the base pose or in ``data``'s (u0, v0, u1, v1)."""
         model = self.rays.model
         now = _bounding_box(model, data, self.camera, geoms=geoms)
-        key = id(geoms)
+        # Keyed by the ids themselves: a key of id(geoms) went stale once the array was freed
+        # and another took its address (a flaky test: a box of other geoms, and more rays).
+        key = np.asarray(geoms, np.int64).tobytes()
         if key not in self._base_boxes:
             self._base_boxes[key] = _bounding_box(model, data, self.camera, geoms=geoms,
                                                   xpos=self._xpos)  # fmt: skip
@@ -214,8 +216,8 @@ class MovedMaps:
         )
 
     def __call__(self, data: mujoco.MjData, geoms: np.ndarray) -> Maps:
-        """The maps of the pose in ``data`` (kinematics done), which moves only ``geoms`` (ids;
-        the same array for the same geoms, whose box in the base pose is kept) from the base
+        """The maps of the pose in ``data`` (kinematics done), which moves only ``geoms`` (ids,
+        whose box in the base pose is kept for the next call with the same ids) from the base
         pose."""
         model, s = self.rays.model, self.stride
         u0, v0, u1, v1 = _bounding_box(model, data, self.camera)

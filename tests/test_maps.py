@@ -184,6 +184,41 @@ def test_maps_of_a_moved_joint_equal_those_cast_afresh(body_model, posed):
     assert np.median(recast[1:]) < 0.7  # then a limb's trials reuse most rays
 
 
+def test_moved_maps_keep_a_box_per_set_of_geoms_not_per_array(body_model, posed):
+    """The base pose's box is kept by the geoms' ids: an array given again with other geoms
+    in it (or a new array at a freed one's address) is not taken for the geoms it held."""
+    d, c = posed
+    m = body_model.model
+    rc = RaycastMaps(body_model)
+    work = mujoco.MjData(m)
+    work.qpos[:] = d.qpos
+    mujoco.mj_kinematics(m, work)
+    moved = MovedMaps(rc, work, c, 3)
+
+    def geoms_of(*bodies):
+        ids = [m.body(b).id for b in bodies]
+        return np.flatnonzero(body_model.body_geom_mask & np.isin(m.geom_bodyid, ids))
+
+    # One array: the geoms the elbow moves (the forearm and hand), then those the knee moves.
+    moves = (("right_elbow", ("right_forearm",)), ("right_knee", ("right_shin", "right_foot")))
+    geoms = geoms_of(*moves[0][1])
+    assert len(geoms) == len(geoms_of(*moves[1][1]))
+    for joint, bodies in moves:
+        geoms[:] = geoms_of(*bodies)
+        trial = d.qpos.copy()
+        trial[m.jnt_qposadr[body_model.joint_id(joint)]] -= 0.8
+        work.qpos[:] = trial
+        mujoco.mj_kinematics(m, work)
+        got, expect = moved(work, geoms), rc(work, c, 3)
+        np.testing.assert_array_equal(got.body, expect.body)
+        np.testing.assert_array_equal(got.depth, expect.depth)
+        # Where it recasts: as a MovedMaps that never saw the array's other contents would.
+        base = mujoco.MjData(m)
+        base.qpos[:] = d.qpos
+        mujoco.mj_kinematics(m, base)
+        assert moved._region(work, geoms) == MovedMaps(rc, base, c, 3)._region(work, geoms)
+
+
 def _ancestors(m, b):
     while b > 0:
         b = int(m.body_parentid[b])
