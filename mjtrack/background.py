@@ -186,6 +186,10 @@ def outline_distance(a: np.ndarray, b: np.ndarray) -> float:
     return float((to_b[la].sum() + to_a[lb].sum()) / (la.sum() + lb.sum()))
 
 
+#: The 4-neighbourhood, as OpenCV's structuring element.
+_CROSS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], np.uint8)
+
+
 def pixel_cost(mask: np.ndarray) -> float:
     """What a pixel of outline error all round costs in IoU for ``mask`` (H, W): 1 less the
     IoU of the mask with itself grown by a pixel (NaN where empty). A small person's IoU
@@ -195,10 +199,6 @@ def pixel_cost(mask: np.ndarray) -> float:
         return float("nan")
     grown = cv2.dilate(mask.astype(np.uint8), _CROSS).astype(bool)
     return 1.0 - iou(mask, grown)
-
-
-#: The 4-neighbourhood, as OpenCV's structuring element.
-_CROSS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], np.uint8)
 
 
 #: How much of the person a frame shows (:class:`SilhouetteScores` ``view``).

@@ -114,11 +114,8 @@ class Camera:
         """Camera coordinates (N, 3), m, to pixel coordinates (N, 2); NaN behind the camera."""
         z = pc[:, 2:3]
         behind = z[:, 0] <= 1e-9
-        if behind.any():
-            with np.errstate(divide="ignore", invalid="ignore"):
-                uv = self.focal * pc[:, :2] / z + np.asarray(self.centre)
-            uv[behind] = np.nan
-            return uv
+        if behind.any():  # a division by NaN gives NaN, quietly
+            z = np.where(behind[:, None], np.nan, z)
         uv = self.focal * pc[:, :2]  # in place from here: the tracker projects a lot
         uv /= z
         uv += np.asarray(self.centre)

@@ -109,10 +109,10 @@ class Level:
         return idx, sub, kinds, anchor, parts, group_rows(sub.bodies)
 
     @classmethod
-    def make(cls, samples, template, stack1, eq_w, stride, sigma, stack_sil=None, layout=None):
-        """The level of every ``stride``-th sample (``layout``: :meth:`layout` of the same
-        samples and stride, where the caller has it)."""
-        idx, sub, kinds, anchor, parts, groups = layout or cls.layout(samples, stride)
+    def make(cls, layout: tuple, template, stack1, eq_w, sigma, stack_sil=None):
+        """The level of the samples that ``layout`` (:meth:`layout`) takes, with the templates
+        and weights (N,) of all the samples."""
+        idx, sub, kinds, anchor, parts, groups = layout
         return cls(sub, template[idx], stack1, eq_w[idx], anchor, kinds, groups, parts,
                    sub.kind == 2, sub.kind >= 3, stack_sil, sigma)  # fmt: skip
 

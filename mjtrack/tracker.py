@@ -1010,7 +1010,7 @@ class Tracker(LimbSearch, PersonRows):
         strides = [o.coarse_stride ** (scales - 1 - i) for i in range(scales)]
         layouts = {st: Level.layout(samples, st) for st in set(strides)}
         levels = [
-            Level.make(samples, t[order], s1, eq_w[order], st, sigma, sil, layouts[st])
+            Level.make(layouts[st], t[order], s1, eq_w[order], sigma, sil)
             for st, t, s1, sil, sigma in zip(strides, rows.templates, rows.stacks1,
                                              rows.stacks_sil, rows.sigmas, strict=True)
         ]  # fmt: skip
