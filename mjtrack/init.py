@@ -51,6 +51,12 @@ FIND_LIMBS = False
 #: frames 43 -> 7, since a shoulder or elbow held at its limit no longer leaves the rest
 #: fitted to a pose it cannot take; the run: 0.754 either way.
 RANGES = "bound"
+#: The expected deviation from the prediction that init writes for real video
+#: (TrackOptions.sigma_rot, rad per frame): the steadier prediction of the paper's scale.
+#: A real frame's brightness is noisier than a synthetic one's: the shared walk's mean IoU
+#: is 0.817 at 0.05 and 0.808 at the default 0.1 (0.801 and min 0.650 with the ankles held
+#: as they were before); the run's 0.771 at 0.05.
+SIGMA_ROT = 0.05
 
 #: Weight of the keypoint rows that init writes where MediaPipe's keypoints are used
 #: (TrackOptions.keypoints). At the default 0.3 the shared run's near arm, overlapped by the
@@ -201,7 +207,7 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
         "body": {"model": "bundled", "height": float(height), "size": dims},
         "track": {"params": "full", "start": int(frame), "direction": "both", "silhouette": 1.0,
                   "refine": REFINE, "heading": HEADING, "anchor_squeeze": ANCHOR_SQUEEZE,
-                  "find_limbs": FIND_LIMBS, "ranges": RANGES,
+                  "find_limbs": FIND_LIMBS, "ranges": RANGES, "sigma_rot": SIGMA_ROT,
                   **({"keypoints": KEYPOINTS} if keypoints == "mediapipe" else {}),
                   "work_size": work_size(W, H, bottom - top)},
         "pose": {k: round(v, 3) for k, v in model.named(q, degrees=True).items()},

@@ -56,6 +56,12 @@ class TrackOptions:
         Decay translations too (a walker's speed persists, so by default they do not).
     sigma_rot, sigma_trans : float
         Expected deviation from the prediction: rad per frame and m per frame (the W of 5.2).
+        A walker's knee and ankle change their rate by up to 10 degrees a frame from one
+        frame to the next at 30 fps (at toe off and heel strike): at 0.05 rad the prediction
+        held the procedural walkers' swinging knees and ankles back (frames past 10 degrees
+        on the notes' 20-run panel 538 -> 278 at 0.1). ``mjtrack init`` writes 0.05 for real
+        video, whose noisier images want the steadier prediction (the shared walk's mean IoU
+        0.817 at 0.05, 0.808 at 0.1).
     predict : bool
         Predict the velocities as the previous frame's (5.2); otherwise predict zero.
     iterate : bool
@@ -104,7 +110,9 @@ class TrackOptions:
     pose_prior, pose_sigma, ankle_sigma : float
         A prior toward the start (or neutral) pose on the rotations a side view sees least
         (abduction, twist, lateral bend, root pitch and roll, and the ankles): lambda in grey
-        levels and sigma in rad (ankle_sigma for the ankles).
+        levels and sigma in rad (ankle_sigma for the ankles: loose, since the foot shows
+        enough to be seen where it moves: the procedural stairs' near ankle, which swings from
+        -27 to 25 degrees, was held 20 degrees off the truth at 0.6 rad).
     pose_centre : str
         Where that prior pulls: "start" (the start frame's values: what the camera does not
         see keeps its aligned pose; real motion holds a twisted hip or an abducted arm) or
@@ -243,7 +251,7 @@ class TrackOptions:
     lam: float = 0.5
     prior_decay: float = 0.8
     decay_translation: bool = False
-    sigma_rot: float = 0.05
+    sigma_rot: float = 0.1
     sigma_trans: float = 0.02
     predict: bool = True
     iterate: bool = True
@@ -265,7 +273,7 @@ class TrackOptions:
     pose_sigma: float = 0.3
     pose_centre: str = "start"
     twist_heading: bool = True
-    ankle_sigma: float = 0.6
+    ankle_sigma: float = 3.0
     symmetry: float = 2.0
     mirror: str = "auto"
     hold_hidden: bool = False

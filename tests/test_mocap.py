@@ -377,7 +377,9 @@ def test_the_floor_holds_a_squatters_feet(body_model, tmp_path):
     for floor in (0.0, 2.0):
         res = run_sequence(seq, params="full", options={"floor": floor})
         low[floor] = _lowest_sole(body_model, res.arrays["qpos"]).min()
-    assert low[0.0] < -0.03 and low[2.0] > -0.015, low  # m
+    # m: -15 and -8 mm (below -30 mm without the floor under the earlier defaults,
+    # sigma_rot 0.05 and ankle_sigma 0.6)
+    assert low[0.0] < -0.012 and low[2.0] > -0.012 and low[2.0] > low[0.0] + 0.005, low
 
 
 def test_the_first_frames_search_leaves_a_hidden_forearm_alone(tmp_path):

@@ -12,8 +12,9 @@ from mjtrack.result import load_npz
 
 @pytest.fixture(scope="module")
 def tracked(tmp_path_factory, synth_seq):
-    """A tracked 40-frame walk (the paper's six parameters): (sequence folder, result path)."""
-    seq = synth_seq("walk", frames=40)
+    """A tracked 45-frame walk (the paper's six parameters; its gait period of 33 frames shows
+    once 1.2 periods are tracked): (sequence folder, result path)."""
+    seq = synth_seq("walk", frames=45)
     out = tmp_path_factory.mktemp("tracked") / "result.npz"
     assert main(["run", str(seq), "-o", str(out), "-q"]) == 0
     return seq, out
@@ -27,13 +28,13 @@ def test_animation_has_every_frame_at_the_result_rate(tracked, tmp_path, capsys)
         out = tmp_path / name
         assert main(["animate", str(result), "-o", str(out), "--size", "160x120", "-q"]) == 0
         n, fps, size = read_video_info(out)
-        assert n == 40 and size == (160, 120)
+        assert n == 45 and size == (160, 120)
         if name.endswith(".mp4"):
-            assert fps == pytest.approx(30.0, rel=1e-3)  # 40 frames last 1.33 s
+            assert fps == pytest.approx(30.0, rel=1e-3)  # 45 frames last 1.50 s
         else:  # GIF stores each frame's time in hundredths of a second: 0.03 s
             assert 1 / fps == pytest.approx(0.03, abs=1e-4)
     out = capsys.readouterr().out
-    assert "mirror: half-period" in out and "1.33 s" in out
+    assert "mirror: half-period" in out and "1.50 s" in out
 
 
 def test_half_period_mirroring_shifts_by_half_the_period():
@@ -73,7 +74,7 @@ def test_bvh_export_reads_back_with_our_reader_and_a_third_party_one(tracked, tm
     res = load_npz(result_path, "result")
     model = model_of(res)
     ours = read_bvh(out)
-    assert ours.motion.shape[0] == 40
+    assert ours.motion.shape[0] == 45
     assert ours.frame_time == pytest.approx(1 / 30, abs=1e-7)
     q = qpos_from_model_bvh(model, ours)
     hinge = [
@@ -89,10 +90,10 @@ def test_bvh_export_reads_back_with_our_reader_and_a_third_party_one(tracked, tm
     # A well-known parser from PyPI reads the same angles.
     with open(out) as f:
         mocap = thirdparty.Bvh(f.read())
-    assert mocap.nframes == 40
+    assert mocap.nframes == 45
     assert mocap.frame_time == pytest.approx(1 / 30, abs=1e-7)
     knee = model.model.jnt_qposadr[model.joint_id("right_knee")]
-    values = [mocap.frame_joint_channel(f, "right_shin", "Xrotation") for f in range(40)]
+    values = [mocap.frame_joint_channel(f, "right_shin", "Xrotation") for f in range(45)]
     np.testing.assert_allclose(values, np.degrees(res["qpos"][:, knee]), atol=0.1)
     assert mocap.joint_channels("pelvis")[:3] == ["Xposition", "Yposition", "Zposition"]
 
@@ -105,7 +106,7 @@ def test_csv_export_and_smoothing(tracked, tmp_path):
     assert main(["export", str(result_path), "-o", str(out)]) == 0
     rows = list(csv.reader(out.read_text().splitlines()))
     assert rows[0][:3] == ["frame", "time_s", "root_x_m"] and "right_knee_deg" in rows[0]
-    assert len(rows) == 41
+    assert len(rows) == 46
     res = load_npz(result_path, "result")
     from mjtrack.result import model_of
 
@@ -151,16 +152,16 @@ def test_plot_and_overlay_sheet_have_the_stated_size(tracked, tmp_path):
     sheet = tmp_path / "sheet.png"
     video = tmp_path / "overlay.mp4"
     assert main(["overlay", str(seq), "--result", str(result_path), "-o", str(video),
-                 "--sheet", str(sheet), "--every", "10", "-q"]) == 0  # fmt: skip
+                 "--sheet", str(sheet), "--every", "12", "-q"]) == 0  # fmt: skip
     img = cv2.imread(str(sheet))
-    assert img.shape == (240, 4 * 320, 3)  # frames 0, 10, 20, 30 in one row of four
-    # The outline takes the frame's status colour, as the plot marks it: frame 10 said lost.
+    assert img.shape == (240, 4 * 320, 3)  # frames 0, 12, 24, 36 in one row of four
+    # The outline takes the frame's status colour, as the plot marks it: frame 12 said lost.
     status = np.asarray(res["status"]).astype("U8")  # (a run all "ok" has them as U2)
-    status[10] = "lost"
+    status[12] = "lost"
     lost = tmp_path / "lost.npz"
     np.savez(lost, **{**res, "status": status})
     assert main(["overlay", str(seq), "--result", str(lost), "-o", str(tmp_path / "l.mp4"),
-                 "--sheet", str(sheet), "--every", "10", "-q"]) == 0  # fmt: skip
+                 "--sheet", str(sheet), "--every", "12", "-q"]) == 0  # fmt: skip
     tiles = np.split(cv2.imread(str(sheet)).astype(int), 4, axis=1)  # BGR
     red = [int(np.sum((t[..., 2] > 200) & (t[..., 1] < 60) & (t[..., 0] < 60))) for t in tiles]
     white = [int(np.sum((t > 240).all(axis=2))) for t in tiles]
@@ -168,7 +169,7 @@ def test_plot_and_overlay_sheet_have_the_stated_size(tracked, tmp_path):
     assert white[1] < white[0] / 5, white
     from mjtrack.video import read_video_info
 
-    assert read_video_info(video)[0] == 40
+    assert read_video_info(video)[0] == 45
 
 
 def test_written_files_get_the_usual_mode_not_a_temporary_files(tmp_path):
