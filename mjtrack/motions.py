@@ -112,8 +112,8 @@ class Gait:
         The foot's pitch (rad, toe up) as it strikes (heel first where positive, toe first
         where negative) and as its toe leaves the ground.
     lift : float
-        How much higher (m) the ankle swings in mid swing than the straight path from toe
-        off to the next strike.
+        How much higher (m) the ankle swings in mid swing than a smooth path from toe off
+        to the next strike would take it.
     over_ankle : float
         The hip passes over the ankle of the flat foot this far into the cycle.
     knee_min : float
