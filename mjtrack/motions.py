@@ -203,8 +203,9 @@ def _foot_path(leg: _Leg, gait: Gait, g, x, z, x_next, z_next):
     span = 1 - gait.toe_off  # the swing's length, cycles
     p0, rate = gait.toe_off_pitch, 2 * gait.toe_off_pitch / rise  # pitch, rad per cycle
     a0 = np.stack([x[w] + leg.toe[0], z[w]], axis=-1) - _pitched(leg.toe, np.array([p0]))
-    cp, sp = math.cos(p0), math.sin(p0)  # the ankle's rate at toe off, m per cycle
-    da0 = -rate * np.array([-sp * leg.toe[0] - cp * leg.toe[1], cp * leg.toe[0] - sp * leg.toe[1]])
+    # The ankle's rate at toe off, m per cycle (a rotation's derivative is the rotation by a
+    # further quarter turn).
+    da0 = -rate * _pitched(leg.toe, np.array([p0 + 0.5 * np.pi]))[0]
     a1 = np.stack([x_next[w] + pivot[0], z_next[w]], axis=-1)
     a1 = a1 - _pitched(pivot, np.array([gait.strike]))
     h00, h10, h01 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, 3 * u**2 - 2 * u**3
@@ -261,21 +262,19 @@ def _gait_legs(model: BodyModel, t: np.ndarray, gait: Gait, place, fps: float):
     x = np.interp(t, strikes + gait.over_ankle * period, X)
     line = np.polyval(np.polyfit(t, x, 1), t) if len(t) > 1 else x
     x = line + gaussian_smooth(x - line, 0.15 * fps)
+    # As high as the legs on the ground reach with their knees bent knee_min.
+    t2, s2, ts = leg.thigh**2, leg.shin**2, 2 * leg.thigh * leg.shin
+    reach = math.sqrt(t2 + s2 + ts * math.cos(gait.knee_min))
+    height = np.full(len(t), np.inf)
     paths = {}
     for n, side in enumerate(("right", "left")):
         cycles = t / period - 0.25 - 0.5 * n  # cycles since a strike of this side
         k = np.floor(cycles).astype(int)
         i = 2 * (k - first) + n  # this stance's strike
-        paths[side] = _foot_path(leg, gait, cycles - k, X[i], Z[i], X[i + 2], Z[i + 2])
-    # As high as the legs on the ground reach with their knees bent knee_min.
-    t2, s2, ts = leg.thigh**2, leg.shin**2, 2 * leg.thigh * leg.shin
-    reach = math.sqrt(t2 + s2 + ts * math.cos(gait.knee_min))
-    height = np.full(len(t), np.inf)
-    for n, side in enumerate(("right", "left")):
-        ankle, _ = paths[side]
-        on_ground = np.mod(t / period - 0.25 - 0.5 * n, 1.0) < gait.toe_off
+        g = cycles - k
+        paths[side] = ankle, _ = _foot_path(leg, gait, g, X[i], Z[i], X[i + 2], Z[i + 2])
         top = ankle[:, 1] + np.sqrt(np.maximum(reach**2 - (ankle[:, 0] - x) ** 2, 0.0))
-        height = np.where(on_ground, np.minimum(height, top), height)
+        height = np.where(g < gait.toe_off, np.minimum(height, top), height)
     r = max(1, round(2 * gait.smooth * fps))
     padded = np.pad(height, r, mode="edge")
     height = np.array([padded[i : i + 2 * r + 1].min() for i in range(len(t))])

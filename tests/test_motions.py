@@ -48,10 +48,10 @@ def test_the_feet_stand_on_the_ground_and_never_go_through_it(walker):
 def test_the_swinging_foot_clears_the_ground(walker):
     # A foot moving faster than the body (swinging) is off the ground by a centimetre or so.
     motion, soles, height = walker
+    root_speed = np.linalg.norm(np.diff(motion.root[:, :2], axis=0), axis=1) * FPS
     for f in (0, 1):
         foot = soles[:, 2 * f : 2 * f + 2]
         speed = np.linalg.norm(np.diff(foot[:, :, :2].mean(axis=1), axis=0), axis=1) * FPS
-        root_speed = np.linalg.norm(np.diff(motion.root[:, :2], axis=0), axis=1) * FPS
         swinging = speed > 1.5 * root_speed
         assert swinging.sum() > 10
         assert height[1:, 2 * f : 2 * f + 2][swinging].min() > 0.004
