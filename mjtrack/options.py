@@ -143,7 +143,8 @@ class TrackOptions:
         again with the period known from its start frame: before the period showed, only the
         swinging joints were mirrored, and only about the start pose; in the second pass
         every hidden far-side joint follows the near side half a period apart (through the
-        first half period, the first pass's near side half a period later), and the period
+        first half period, the first pass's near side half a period later, for each limb
+        whose first pass was in step with that: see ``priors.LOOKAHEAD_AGREE``), and the period
         stays known for the rest of the run (where the history does not show it). Those frames,
         about 1.2 gait periods, are tracked twice; their logs count both passes' time.
     reanchor : float

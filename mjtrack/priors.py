@@ -58,6 +58,16 @@ ANTI_PHASE_TIME = 2.0
 #: run's length (over a whole 15-minute history, the period alone took 11 ms a frame), and a
 #: walker who changes pace is mirrored at the new one.
 GAIT_WINDOW = 20.0
+#: In a second pass (TrackOptions.rewind), the far side's first half period mirrors the first
+#: pass's near side half a period later. A limb whose first pass differs from that by more than
+#: LOOKAHEAD_AGREE (rad: the RMS over the half period of the worst of its FLEXIONS) did not
+#: start in step with the gait, and keeps the first pass's anti-phase mirror there: walking
+#: down from a landing, the procedural stairs' far knee first swings to 79 degrees, and then
+#: to 102 each step (the knee differs by 22 to 25 degrees on the stairs' four seeds, by 3 to 9
+#: on the walks, the corner and the CMU walk and run; an elbow by up to 15, the CMU run's).
+LOOKAHEAD_AGREE = math.radians(18.0)
+FLEXIONS = ("_hip_flex", "_knee", "_shoulder_flex", "_elbow")
+LEG_JOINTS = ("_hip_flex", "_hip_abduct", "_hip_twist", "_knee", "_ankle")
 #: Joints (by name ending) whose mirror keeps the start pose's difference between the sides
 #: (half-period: far(t) = near(t - P/2) + far(0) - near(P/2); copy: far(t) = near(t) + far(0)
 #: - near(0)): a side view hardly sees them, so the near side's values are mostly its prior's,
@@ -149,6 +159,12 @@ class PosePriors:
             for far, near in joint_pairs(model.joint_names, params.side)
             if far in estimated
         ]  # fmt: skip
+        # Each pair's limb ("leg" or "arm"), for LOOKAHEAD_AGREE.
+        self._limb = [
+            "leg" if model.dof_names[far_dof].endswith(LEG_JOINTS) else "arm"
+            for far_dof, _, _ in self.pairs
+        ]
+        self._lookahead: tuple[int, set] | None = None  # (id of the gait, pairs that may)
         # The pairs that swing to and fro like sines in a gait (hips, shoulders, elbows): half
         # a period apart, the two sides' sum stays where it started.
         self._swinging = {
@@ -258,7 +274,13 @@ class PosePriors:
                     # the start pose's difference (see MIRROR_OFFSET)
                     row[self._qadr_dof[near_qadr]] = -1.0
                     target = self._offset(i, far0 - float(first[near_qadr]))
-                elif mode == "anti-phase":  # no period yet: far plus near as in the start
+                elif mode == "anti-phase" or (
+                    gait is not None
+                    and len(history) < period / 2
+                    and i not in self._looking_ahead(gait, period)
+                ):  # no period yet (or not in step): far plus near as in the start
+                    if i not in self._swinging:
+                        continue
                     row[self._qadr_dof[near_qadr]] = 1.0
                     target = far0 + float(first[near_qadr])
                 elif len(history) >= period / 2 or gait is None:
@@ -283,6 +305,26 @@ class PosePriors:
             L = np.vstack([L, np.array(L_extra)])
         q_dof = np.where(self._dof_qadr >= 0, q_t[np.maximum(self._dof_qadr, 0)], 0.0)
         return L, np.array(b), np.array(c), q_dof, mirror
+
+    def _looking_ahead(self, gait, period: float) -> set:
+        """The pairs whose far side may mirror the first pass's near side half a period later
+        through a second pass's first half period: those of the limbs whose first pass agrees
+        with that within LOOKAHEAD_AGREE (see there)."""
+        if self._lookahead is None or self._lookahead[0] != id(gait):
+            poses = np.asarray(gait[1])
+            n = min(math.ceil(period / 2), len(poses))
+            worst: dict[str, float] = {}
+            for i, (far_dof, near_qadr, _) in enumerate(self.pairs):
+                if not self.model.dof_names[far_dof].endswith(FLEXIONS):
+                    continue
+                ahead = [float(shifted(poses[:, near_qadr], t + period / 2)) for t in range(n)]
+                miss = poses[:n, self._dof_qadr[far_dof]] - np.array(ahead)
+                rms = float(np.sqrt(np.mean(miss**2))) if n else 0.0
+                worst[self._limb[i]] = max(worst.get(self._limb[i], 0.0), rms)
+            agree = {i for i in range(len(self.pairs))
+                     if worst.get(self._limb[i], 0.0) <= LOOKAHEAD_AGREE}  # fmt: skip
+            self._lookahead = (id(gait), agree)
+        return self._lookahead[1]
 
     def _offset(self, pair: int, difference: float) -> float:
         """The part of the start pose's ``difference`` (rad) between the sides that pair

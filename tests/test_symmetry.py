@@ -243,3 +243,43 @@ def test_a_walker_who_changes_pace_is_mirrored_at_the_new_period(body_model):
     (target,) = [t for row, t in zip(L, b, strict=True) if row[far] == 1.0 and row.sum() == 1.0]
     near = np.array(history)[:, knee]
     assert target == pytest.approx(float(shifted(near, len(near) - period / 2)), abs=1e-9)
+
+
+@pytest.mark.parametrize("in_step", [True, False])
+def test_a_second_pass_looks_ahead_only_for_limbs_whose_first_pass_was_in_step(body_model, in_step):
+    # A second pass 5 frames in, its walker's period (30 frames) known from a first pass of 45.
+    # Its far side mirrors the first pass's near side half a period later where the first
+    # pass's far limb did so too; a far leg that did not (a knee held at 0.6 while the near one
+    # swings 0.6 +- 0.6: 24 degrees RMS apart, past LOOKAHEAD_AGREE) keeps the anti-phase
+    # mirror of a first pass: its hip's sum with the near one's at the start frame's, its knee
+    # left to the image. The arms, in step either way, look ahead.
+    priors, x = _full_priors(body_model)
+    period, first = 30.0, []
+    for f in range(45):
+        phase = 2 * np.pi * f / period
+        far_knee = 0.6 - 0.6 * np.sin(phase) if in_step else 0.6
+        q = body_model.qpos_from_named({
+            "root_z": 0.9, "right_hip_flex": 0.4 * np.sin(phase), "right_knee": 0.6 + 0.6 * np.sin(phase),
+            "left_hip_flex": -0.4 * np.sin(phase), "left_knee": far_knee,
+            "right_shoulder_flex": -0.3 * np.sin(phase), "left_shoulder_flex": 0.3 * np.sin(phase),
+        })  # fmt: skip
+        q[x] = 1.2 * f / 30.0
+        first.append(q)
+    history, gait = first[:5], (period, np.array(first))
+    hidden = np.ones(body_model.model.nbody)
+    L, b, _, _, (mode, _) = priors.rows(history, gait, history[-1], hidden)
+    assert mode == "half-period"
+    dof = {n: i for i, n in enumerate(body_model.dof_names)}
+
+    def mirror(name):  # (the near side's coefficient, the target) of the far joint's rows
+        return [(row[dof["right" + name[4:]]], t) for row, t in zip(L, b, strict=True)
+                if row[dof[name]] == 1.0]  # fmt: skip
+
+    ahead = 2 * np.pi * (5 + period / 2) / period  # the near side's phase half a period on
+    assert mirror("left_shoulder_flex") == [(0.0, pytest.approx(-0.3 * np.sin(ahead), abs=0.01))]
+    if in_step:
+        assert mirror("left_hip_flex") == [(0.0, pytest.approx(0.4 * np.sin(ahead), abs=0.01))]
+        assert mirror("left_knee") == [(0.0, pytest.approx(0.6 + 0.6 * np.sin(ahead), abs=0.01))]
+    else:
+        assert mirror("left_hip_flex") == [(1.0, pytest.approx(0.0))]  # (-0.4 + 0.4) sin(0)
+        assert mirror("left_knee") == []
