@@ -46,6 +46,12 @@ class TrackOptions:
         Most iterations per scale.
     tolerance : float
         Stop iterating when the sum of squared differences falls by less than this fraction.
+    coarse_tolerance : float
+        ``tolerance`` at the coarser scales, which need only bring the estimate within the
+        finest one's reach. On the notes' 20-run panel, 0.005 (against 0.001 at every scale)
+        takes 10.9 iterations a frame rather than 13.0, the MPJPE sum 235.6 -> 232.8 mm and
+        230 -> 229 frames past 10 degrees; 0.01 and 0.02 take 10.0 and 9.5, for 236.2 and
+        235.8 mm and 230 and 264 frames.
     lam : float
         The regulariser lambda (5.2), grey levels: a deviation of sigma from the prediction costs
         as much as a residual of lambda grey levels on every pixel.
@@ -249,6 +255,7 @@ class TrackOptions:
     coarse_stride: int = 1
     iterations: int = 8
     tolerance: float = 1e-3
+    coarse_tolerance: float = 5e-3
     lam: float = 0.5
     prior_decay: float = 0.8
     decay_translation: bool = False

@@ -112,6 +112,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "coarse_stride": _integer(1, 8),
         "iterations": _integer(1, 100),
         "tolerance": _number(0, 1),
+        "coarse_tolerance": _number(0, 1),
         "lam": _number(0, 1e6),
         "prior_decay": _number(0, 1),
         "decay_translation": _boolean,

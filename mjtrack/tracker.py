@@ -771,7 +771,8 @@ class Tracker(LimbSearch, PersonRows):
             new = self._evaluate(p, level, cur.vel + step, cur.scale)
             if new.objective >= cur.objective:
                 break  # the step made it worse: keep the current estimate
-            done = new.objective > cur.objective * (1 - o.tolerance)
+            tol = o.tolerance if level == len(p.levels) - 1 else o.coarse_tolerance
+            done = new.objective > cur.objective * (1 - tol)
             # The last system solved, for the condition number and the push on the ranges.
             new.rows, new.weights, new.excess = A, w, excess
             cur = new
