@@ -164,7 +164,7 @@ class PosePriors:
             "leg" if model.dof_names[far_dof].endswith(LEG_JOINTS) else "arm"
             for far_dof, _, _ in self.pairs
         ]
-        self._lookahead: tuple[int, set] | None = None  # (id of the gait, pairs that may)
+        self._lookahead: tuple | None = None  # (the gait judged, the pairs that may)
         # The pairs that swing to and fro like sines in a gait (hips, shoulders, elbows): half
         # a period apart, the two sides' sum stays where it started.
         self._swinging = {
@@ -310,7 +310,7 @@ class PosePriors:
         """The pairs whose far side may mirror the first pass's near side half a period later
         through a second pass's first half period: those of the limbs whose first pass agrees
         with that within LOOKAHEAD_AGREE (see there)."""
-        if self._lookahead is None or self._lookahead[0] != id(gait):
+        if self._lookahead is None or self._lookahead[0] is not gait:
             poses = np.asarray(gait[1])
             n = min(math.ceil(period / 2), len(poses))
             worst: dict[str, float] = {}
@@ -323,7 +323,7 @@ class PosePriors:
                 worst[self._limb[i]] = max(worst.get(self._limb[i], 0.0), rms)
             agree = {i for i in range(len(self.pairs))
                      if worst.get(self._limb[i], 0.0) <= LOOKAHEAD_AGREE}  # fmt: skip
-            self._lookahead = (id(gait), agree)
+            self._lookahead = (gait, agree)
         return self._lookahead[1]
 
     def _offset(self, pair: int, difference: float) -> float:
