@@ -115,6 +115,23 @@ def test_iterating_and_coarse_to_fine_beat_one_step(body_model, scene):
     assert errs["one step"] > 2 * errs["iterate"], errs
 
 
+def test_the_coarse_scales_stop_sooner_and_the_finest_keeps_the_accuracy(body_model, scene):
+    """coarse_tolerance ends the coarser scales' iterations sooner; the finest scale, still at
+    ``tolerance``, recovers the motion as exactly."""
+    pset = resolve(body_model, "walk", side="right")
+    q0, _, v, img0, img1, cam = two_frames(body_model, scene, pset, MOTION)
+    iterations, errors = {}, {}
+    for coarse in (1e-3, 0.5):
+        opts = TrackOptions(proximal_first="never", coarse_tolerance=coarse)
+        _, v_est, log = Tracker(body_model, pset, options=opts).step(
+            0, q0, (img0, img1), (cam, cam), None, keys=(0, 1)
+        )
+        iterations[coarse] = log.iterations
+        errors[coarse] = np.abs(np.degrees(v_est - v)[pset.angular]).max()
+    assert iterations[0.5] < iterations[1e-3], iterations
+    assert max(errors.values()) < 0.3, errors
+
+
 def test_proximal_first_finds_large_distal_motion(body_model, scene):
     """With no prediction, forearm and shin moving far fall into a wrong solution (METHOD.md);
     solving the proximal links first and searching the distal ones recovers them."""
