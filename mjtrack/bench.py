@@ -12,7 +12,8 @@ Two suites:
 
 Sequences are synthesised once into a work folder and reused. With several seeds (the person's
 and the scene's textures, and the clutter's path, differ by seed), each row gives the mean over
-the seeds' sequences and a last column lists each seed's MPJPE: tracking is deterministic for
+the seeds' sequences and the last two columns list each seed's MPJPE and frames past 10
+degrees: tracking is deterministic for
 one sequence, but a small change of input can move it far either way, so a figure of one seed
 says little on its own. Each table is printed as Markdown and can be written as Markdown and
 CSV.
@@ -103,6 +104,7 @@ def measure_seeds(seq_dirs: list[Path], params: str, **kw) -> dict:
     out["params"], out["frames"] = ms[0]["params"], ms[0]["frames"]
     out["stages"] = np.mean([m["stages"] for m in ms], axis=0)
     out["mpjpe_seeds"] = [m["mpjpe"] for m in ms]
+    out["past_seeds"] = [m["past"] for m in ms]
     return out
 
 
@@ -118,11 +120,13 @@ def _row(name, size, condition, m) -> list:
     row += [_fmt(v, 2) for v in m["stages"]]
     if not one:
         row.append("/".join(_fmt(v, 1) for v in m["mpjpe_seeds"]))
+        row.append("/".join(str(int(v)) for v in m["past_seeds"]))
     return row
 
 
 def _columns(first: list[str], seeds) -> list[str]:
-    return [*first, *FIGURES] + (["MPJPE per seed (mm)"] if len(seeds) > 1 else [])
+    per_seed = ["MPJPE per seed (mm)", "past 10 deg per seed"]
+    return [*first, *FIGURES] + (per_seed if len(seeds) > 1 else [])
 
 
 def markdown(columns, rows) -> str:

@@ -196,13 +196,16 @@ def test_bench_over_several_seeds_gives_their_means(tmp_path, capsys):
         "--frames", "4", "--work", tmp_path / "work", "--seeds", "0,1", "-q",
     )  # fmt: skip
     assert status == 0
-    assert "MPJPE per seed (mm)" in out
+    assert "MPJPE per seed (mm) | past 10 deg per seed" in out
     rows = [line for line in out.splitlines() if line.startswith("| ") and "96x72" in line]
     assert len(rows) == 4
     for r in rows:
         cells = [c.strip() for c in r.split("|")[1:-1]]
-        per_seed = [float(v) for v in cells[-1].split("/")]
-        assert len(per_seed) == 2
+        per_seed = [float(v) for v in cells[-2].split("/")]
+        past = [int(v) for v in cells[-1].split("/")]
+        assert len(per_seed) == 2 and len(past) == 2
+        # the row's mean is that of the seeds'
+        assert float(cells[6]) == pytest.approx(np.mean(per_seed), abs=0.06)
         assert float(cells[6]) == pytest.approx(sum(per_seed) / 2, abs=0.051)
     # seed 0 keeps the folder it always had; seed 1 is synthesised beside it
     assert (tmp_path / "work" / "walk_96x72_4").is_dir()
