@@ -57,6 +57,11 @@ RANGES = "bound"
 #: is 0.817 at 0.05 and 0.808 at the default 0.1 (0.801 and min 0.650 with the ankles held
 #: as they were before); the run's 0.771 at 0.05.
 SIGMA_ROT = 0.05
+#: The coarser scales' tolerance that init writes for real video (TrackOptions.coarse_tolerance):
+#: the finest scale's, as before that option. The default 0.005 left the shared walk at 0.817
+#: (min 0.708 rather than 0.685) but the run at 0.758 (min 0.678) rather than 0.771 (0.711);
+#: a real clip's frames take their time in the silhouette refinement, not in the iterations.
+COARSE_TOLERANCE = 0.001
 
 #: Weight of the keypoint rows that init writes where MediaPipe's keypoints are used
 #: (TrackOptions.keypoints). At the default 0.3 the shared run's near arm, overlapped by the
@@ -208,6 +213,7 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
         "track": {"params": "full", "start": int(frame), "direction": "both", "silhouette": 1.0,
                   "refine": REFINE, "heading": HEADING, "anchor_squeeze": ANCHOR_SQUEEZE,
                   "find_limbs": FIND_LIMBS, "ranges": RANGES, "sigma_rot": SIGMA_ROT,
+                  "coarse_tolerance": COARSE_TOLERANCE,
                   **({"keypoints": KEYPOINTS} if keypoints == "mediapipe" else {}),
                   "work_size": work_size(W, H, bottom - top)},
         "pose": {k: round(v, 3) for k, v in model.named(q, degrees=True).items()},

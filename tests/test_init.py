@@ -4,6 +4,7 @@ import numpy as np
 
 from mjtrack import init
 from mjtrack.cli import main
+from mjtrack.options import TrackOptions
 from mjtrack.settings import tomllib
 from mjtrack.synth import synthesise
 
@@ -43,6 +44,8 @@ def test_init_finds_the_person_and_fits_the_start_pose(tmp_path, capsys):
     assert s["track"]["find_limbs"] is False  # a real print shows less steadily
     assert s["track"]["ranges"] == "bound"  # steps within the joint ranges
     assert s["track"]["work_size"] == 0  # a small person is tracked at the frames' own size
+    # every scale iterated to the finest one's tolerance
+    assert s["track"]["coarse_tolerance"] == TrackOptions().tolerance
     # the keypoint rows' weight, where there are keypoints
     detector = s["sequence"].get("keypoints") == "mediapipe"
     assert s["track"].get("keypoints") == (init.KEYPOINTS if detector else None)
