@@ -13,10 +13,9 @@ Two suites:
 Sequences are synthesised once into a work folder and reused. With several seeds (the person's
 and the scene's textures, and the clutter's path, differ by seed), each row gives the mean over
 the seeds' sequences and the last two columns list each seed's MPJPE and frames past 10
-degrees: tracking is deterministic for
-one sequence, but a small change of input can move it far either way, so a figure of one seed
-says little on its own. Each table is printed as Markdown and can be written as Markdown and
-CSV.
+degrees: tracking is deterministic for one sequence, but a small change of input can move it
+far either way, so a figure of one seed says little on its own. Each table is printed as
+Markdown and can be written as Markdown and CSV.
 """
 
 from __future__ import annotations
