@@ -228,11 +228,13 @@ def _leg_angles(leg: _Leg, hip: np.ndarray, ankle: np.ndarray):
     return toward + ahead, knee
 
 
-def _gait_legs(model: BodyModel, t: np.ndarray, gait: Gait, place, fps: float):
+def _gait_legs(leg: _Leg, t: np.ndarray, gait: Gait, place, fps: float):
     """The legs' joints and the pelvis path of a walker whose feet go where ``place`` says.
 
     Parameters
     ----------
+    leg : _Leg
+        The walker's legs (:meth:`_Leg.of` its model).
     t : (T,) ndarray
         Times, s. The right foot strikes at a quarter period, as the arms expect.
     gait : Gait
@@ -249,7 +251,6 @@ def _gait_legs(model: BodyModel, t: np.ndarray, gait: Gait, place, fps: float):
     x, z : (T,) ndarray
         The pelvis' place along the path and its height, m.
     """
-    leg = _Leg.of(model)
     period = gait.period
     # Worked out over a period more either side, so that the ends need no care.
     pad = math.ceil(period * fps)
@@ -277,7 +278,7 @@ def _gait_legs(model: BodyModel, t: np.ndarray, gait: Gait, place, fps: float):
         height = np.where(g < gait.toe_off, np.minimum(height, top), height)
     r = max(1, round(2 * gait.smooth * fps))
     padded = np.pad(height, r, mode="edge")
-    height = np.array([padded[i : i + 2 * r + 1].min() for i in range(len(t))])
+    height = np.lib.stride_tricks.sliding_window_view(padded, 2 * r + 1).min(axis=1)
     height = gaussian_smooth(height, gait.smooth * fps)
     joints = {}
     for side, (ankle, pitch) in paths.items():
@@ -334,11 +335,12 @@ def generate(model: BodyModel, name: str, *, frames: int, fps: float) -> Motion:
     camera = "follow"
     path = None  # (x along the path, pelvis height), m, for the walkers
     if name in ("walk", "corner"):
+        leg = _Leg.of(model)
 
         def place(strikes):  # on the floor, a step ahead of the other foot
             return WALK_SPEED * (strikes + WALK.over_ankle * WALK.period), 0.0 * strikes
 
-        joints, *path = _gait_legs(model, t, WALK, place, fps)
+        joints, *path = _gait_legs(leg, t, WALK, place, fps)
         joints |= _arm_joints(t, WALK.period, arm_swing=1.4 if name == "corner" else 1.0)
         joints["waist_flex"] = np.full(frames, 0.05)
         if name == "corner":
@@ -359,7 +361,7 @@ def generate(model: BodyModel, name: str, *, frames: int, fps: float) -> Motion:
             x = edge + (tread - 0.5) * STAIR_TREAD - middle
             return x, stairs_height(x + middle, edge, top)
 
-        joints, *path = _gait_legs(model, t, STAIRS, place, fps)
+        joints, *path = _gait_legs(leg, t, STAIRS, place, fps)
         joints |= _arm_joints(t, STAIRS.period, stairs=True)
         joints["waist_flex"] = np.full(frames, 0.12)
     elif name == "chair":

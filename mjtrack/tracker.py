@@ -752,6 +752,7 @@ class Tracker(LimbSearch, PersonRows):
         iters = 0
         if iterations is None:
             iterations = o.iterations if o.iterate else 1
+        tol = o.tolerance if level == len(p.levels) - 1 else o.coarse_tolerance
         for _ in range(iterations):
             lv = p.levels[level]
             w = lv.eq_w * huber_weights(cur.rho, cur.scale, o.huber) * cur.valid
@@ -771,7 +772,6 @@ class Tracker(LimbSearch, PersonRows):
             new = self._evaluate(p, level, cur.vel + step, cur.scale)
             if new.objective >= cur.objective:
                 break  # the step made it worse: keep the current estimate
-            tol = o.tolerance if level == len(p.levels) - 1 else o.coarse_tolerance
             done = new.objective > cur.objective * (1 - tol)
             # The last system solved, for the condition number and the push on the ranges.
             new.rows, new.weights, new.excess = A, w, excess
