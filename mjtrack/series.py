@@ -12,7 +12,6 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from .camera import Camera
 from .errors import MjtrackError
@@ -20,12 +19,6 @@ from .options import STAGES, FrameLog
 from .tracker import Tracker
 
 CHECKPOINT_VERSION = 1
-
-#: BLAS threads while tracking. Each frame's systems are small (a few thousand rows by at most
-#: 27 parameters), so a second BLAS thread costs more in hand-over than it saves: one thread
-#: made the normal equations 2.5x faster and a 27-parameter walk 16% faster a frame (median),
-#: with two cores (see the notes of issue 2).
-BLAS_THREADS = 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -200,23 +193,19 @@ class Series:
             Called with the series every ``every`` frames.
         """
         try:
-            with threadpool_limits(BLAS_THREADS, user_api="blas"):
-                self._run_steps(on_frame, checkpoint, every, on_progress)
+            while True:
+                log = self.step()
+                if log is None:
+                    break
+                if on_frame is not None:
+                    on_frame(log)
+                if on_progress is not None:
+                    on_progress(self.steps_done, self.total_steps)
+                if checkpoint is not None and every and self.steps_done % every == 0:
+                    checkpoint(self)
         except KeyboardInterrupt:
             return self.result(partial=True)
         return self.result(partial=getattr(self, "_stopped", False))
-
-    def _run_steps(self, on_frame, checkpoint, every, on_progress) -> None:
-        while True:
-            log = self.step()
-            if log is None:
-                return
-            if on_frame is not None:
-                on_frame(log)
-            if on_progress is not None:
-                on_progress(self.steps_done, self.total_steps)
-            if checkpoint is not None and every and self.steps_done % every == 0:
-                checkpoint(self)
 
     def result(self, *, partial: bool = False) -> Track:
         order = sorted(self.poses)

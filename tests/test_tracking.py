@@ -185,23 +185,3 @@ def test_eval_counts_a_keypoint_that_its_own_joint_only_turns(body_model):
     ev = evaluate(body_model, result, truth)
     assert "right_ankle" in ev.keypoints and "right_knee" in ev.keypoints
     assert ev.per_keypoint["right_ankle"] > 10 and ev.per_keypoint["right_knee"] < 1e-6
-
-
-def test_blas_runs_on_one_thread_while_tracking_and_as_before_after(synth_seq):
-    """The systems are small: a second BLAS thread costs more than it gives
-    (mjtrack.series.BLAS_THREADS). The limit holds only while tracking."""
-    from threadpoolctl import threadpool_info, threadpool_limits
-
-    def blas_threads():
-        return {lib["filepath"]: lib["num_threads"] for lib in threadpool_info()
-                if lib["user_api"] == "blas"}  # fmt: skip
-
-    seq = Sequence(synth_seq("walk", frames=4, size=(160, 120)))
-    during = []
-    with threadpool_limits(2, user_api="blas"):
-        before = blas_threads()
-        run_sequence(seq, on_frame=lambda log: during.append(blas_threads()))
-        after = blas_threads()
-    assert before and set(before.values()) == {2}
-    assert len(during) == 3 and all(set(d.values()) == {1} for d in during)
-    assert after == before
