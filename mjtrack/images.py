@@ -55,6 +55,10 @@ def smoothed_stack(gray: np.ndarray, sigma: float) -> np.ndarray:
     return cv2.merge([e, gx, gy])  # one interleaving pass (np.dstack takes twice as long)
 
 
+#: The columns of bilinear's maps where it samples 2**15 points or more.
+REMAP_COLUMNS = 1024
+
+
 def bilinear(stack: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Sample an (H, W, C) stack at sub-pixel points ``uv`` (N, 2) = (column, row).
 
@@ -70,11 +74,18 @@ def bilinear(stack: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     # (A comparison with NaN is false: NaN points are not valid either.)
     valid = (u >= 0) & (v >= 0) & (u <= W - 1) & (v <= H - 1)
     every = bool(valid.all())
-    mapx = (u if every else np.where(valid, u, 0.0)).astype(np.float32)[:, None]
-    mapy = (v if every else np.where(valid, v, 0.0)).astype(np.float32)[:, None]
-    # OpenCV's remap interpolates all channels in one pass (fixed-point weights, 1/32 pixel).
-    out = cv2.remap(stack, mapx, mapy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    out = out.reshape(len(u), -1).astype(np.float64)
+    n = len(u)
+    # OpenCV's remap interpolates all channels in one pass (fixed-point weights, 1/32 pixel),
+    # into maps of fewer than 2**15 rows: many points go in rows of REMAP_COLUMNS.
+    cols = 1 if n < 2**15 else REMAP_COLUMNS
+    pad = -n % cols
+    mapx = (u if every else np.where(valid, u, 0.0)).astype(np.float32)
+    mapy = (v if every else np.where(valid, v, 0.0)).astype(np.float32)
+    if pad:
+        mapx, mapy = np.pad(mapx, (0, pad)), np.pad(mapy, (0, pad))
+    out = cv2.remap(stack, mapx.reshape(-1, cols), mapy.reshape(-1, cols), cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_REPLICATE)  # fmt: skip
+    out = out.reshape(n + pad, -1)[:n].astype(np.float64)
     if not every:
         out[~valid] = 0.0
     return out, valid

@@ -65,29 +65,31 @@ def _bounding_box(model: BodyModel, data: mujoco.MjData, camera: Camera, pad: in
                   geoms: np.ndarray | None = None, xpos: np.ndarray | None = None):  # fmt: skip
     """Pixel rectangle (u0, v0, u1, v1), exclusive ends, that holds the model's projection
     (or that of ``geoms``, ids; with the geoms at ``xpos`` (ngeom, 3) instead of ``data``'s)."""
-    m = model.model
     g = np.flatnonzero(model.body_geom_mask) if geoms is None else geoms
     centres = (data.geom_xpos if xpos is None else xpos)[g]
-    radii = m.geom_rbound[g]
-    pc = camera.to_camera(centres)
-    z = pc[:, 2]
-    if np.any(z - radii <= 1e-3):  # the model reaches behind the camera: use the whole image
-        return 0, 0, camera.width, camera.height
+    return tuple(int(x) for x in _boxes(centres[None], model.model.geom_rbound[g], camera, pad)[0])
+
+
+def _boxes(centres: np.ndarray, radii: np.ndarray, camera: Camera, pad: int = 2) -> np.ndarray:
+    """Pixel rectangles (C, 4) = (u0, v0, u1, v1), exclusive ends, each holding the spheres of
+    ``radii`` (G,), m, at ``centres`` (C, G, 3), m: one per pose of the geoms."""
+    pc = camera.to_camera(centres.reshape(-1, 3)).reshape(centres.shape)
+    z = pc[:, None, :, 2]  # (C, 1, G)
+    xy = np.swapaxes(pc[..., :2], 1, 2)  # (C, 2, G)
     # The extreme x/z over a sphere is the tangent from the camera in the x-z plane (y alike).
-    cx, cy = camera.centre
-    span = []
-    for axis, c in ((0, cx), (1, cy)):
-        theta = np.arctan2(pc[:, axis], z)
-        alpha = np.arcsin(np.minimum(radii / np.hypot(pc[:, axis], z), 1.0))
-        lo = np.clip(theta - alpha, -1.5, 1.5)
-        hi = np.clip(theta + alpha, -1.5, 1.5)
-        span.append((c + camera.focal * np.tan(lo).min(), c + camera.focal * np.tan(hi).max()))
-    (lu, hu), (lv, hv) = span
-    u0 = int(np.clip(np.floor(lu) - pad, 0, camera.width))
-    u1 = int(np.clip(np.ceil(hu) + pad + 1, 0, camera.width))
-    v0 = int(np.clip(np.floor(lv) - pad, 0, camera.height))
-    v1 = int(np.clip(np.ceil(hv) + pad + 1, 0, camera.height))
-    return u0, v0, u1, v1
+    with np.errstate(divide="ignore", invalid="ignore"):  # (a box behind the camera: below)
+        theta = np.arctan2(xy, z)
+        alpha = np.arcsin(np.minimum(radii / np.hypot(xy, z), 1.0))
+    lo = np.tan(np.clip(theta - alpha, -1.5, 1.5)).min(axis=2)  # (C, 2)
+    hi = np.tan(np.clip(theta + alpha, -1.5, 1.5)).max(axis=2)
+    centre, size = np.asarray(camera.centre), np.array([camera.width, camera.height])
+    boxes = np.concatenate([
+        np.clip(np.floor(centre + camera.focal * lo) - pad, 0, size),
+        np.clip(np.ceil(centre + camera.focal * hi) + pad + 1, 0, size),
+    ], axis=1).astype(int)  # fmt: skip
+    # Where the model reaches behind the camera: the whole image.
+    boxes[np.any(z[:, 0] - radii <= 1e-3, axis=1)] = (0, 0, camera.width, camera.height)
+    return boxes
 
 
 def _body_group(model: BodyModel) -> np.ndarray | None:
@@ -107,6 +109,7 @@ class RaycastMaps:
         self.model = model
         self._group = _body_group(model)
         self._geom_body = model.model.geom_bodyid.astype(np.int16)
+        self._data = mujoco.MjData(model.model)  # lookup_poses' own
 
     def lookup(
         self, data: mujoco.MjData, camera: Camera, uv: np.ndarray, stride: int = 1
@@ -119,8 +122,9 @@ class RaycastMaps:
         depth = np.full(len(uv), np.inf, np.float32)
         if h == 0 or w == 0:
             return body, depth
-        j = np.round((np.nan_to_num(uv[:, 0], nan=-1e9) - u0) / stride)
-        i = np.round((np.nan_to_num(uv[:, 1], nan=-1e9) - v0) / stride)
+        j = np.round((uv[:, 0] - u0) / stride)
+        i = np.round((uv[:, 1] - v0) / stride)
+        # (A comparison with NaN is false: a point behind the camera is not inside.)
         inside = np.flatnonzero((i >= 0) & (i < h) & (j >= 0) & (j < w))
         cells, back = np.unique((i[inside] * w + j[inside]).astype(np.int64), return_inverse=True)
         pixels = np.stack([u0 + cells % w * stride, v0 + cells // w * stride], axis=1)
@@ -128,19 +132,62 @@ class RaycastMaps:
         body[inside], depth[inside] = cell_body[back], cell_depth[back]
         return body, depth
 
+    def lookup_poses(
+        self, qs: np.ndarray, camera: Camera, uv: np.ndarray, stride: int = 1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`lookup` for each pose of ``qs`` (C, nq) at its pixels ``uv`` (C, N, 2): body
+        ids (C, N) and depths (C, N), m. The grid cells of all poses are worked out at once,
+        and one ``mj_multiRay`` a pose casts their rays (a search scores dozens of poses)."""
+        model, m, d = self.model, self.model.model, self._data
+        C, N = uv.shape[:2]
+        g = np.flatnonzero(model.body_geom_mask)
+        centres = np.empty((C, len(g), 3))
+        for c, q in enumerate(qs):
+            centres[c] = model.kinematics(q, d).geom_xpos[g]
+        u0, v0, u1, v1 = _boxes(centres, m.geom_rbound[g], camera).T
+        h, w = -(-np.maximum(v1 - v0, 0) // stride), -(-np.maximum(u1 - u0, 0) // stride)
+        j = np.round((uv[..., 0] - u0[:, None]) / stride)
+        i = np.round((uv[..., 1] - v0[:, None]) / stride)
+        # (A comparison with NaN is false: a point behind the camera is not inside.)
+        inside = (i >= 0) & (i < h[:, None]) & (j >= 0) & (j < w[:, None])
+        pose, point = np.nonzero(inside)
+        pu = u0[pose] + j[pose, point].astype(np.int64) * stride
+        pv = v0[pose] + i[pose, point].astype(np.int64) * stride
+        W, H = camera.width, camera.height
+        cells, back = np.unique((pose * H + pv) * W + pu, return_inverse=True)
+        cell_pose, pixel = np.divmod(cells, H * W)
+        rays = camera.rays(np.stack([pixel % W, pixel // W], axis=1).astype(float))
+        geomid, dist = np.empty(len(cells), np.int32), np.empty(len(cells))
+        ends = np.searchsorted(cell_pose, np.arange(C + 1))
+        for c in np.flatnonzero(ends[1:] > ends[:-1]):
+            mine = slice(ends[c], ends[c + 1])
+            self._multi_ray(
+                model.kinematics(qs[c], d), camera, rays[mine], geomid[mine], dist[mine]
+            )
+        cell_body, cell_depth = self._seen(geomid, dist)
+        body = np.full((C, N), -1, np.int16)
+        depth = np.full((C, N), np.inf, np.float32)
+        body[pose, point], depth[pose, point] = cell_body[back], cell_depth[back]
+        return body, depth
+
     def _cast(self, data: mujoco.MjData, camera: Camera, uv: np.ndarray):
         """Body ids (N,) int16 (-1: none) and camera depths (N,) float32 seen through pixels
         ``uv`` (N, 2)."""
-        vec = np.ascontiguousarray(camera.rays(uv)).ravel()
-        n = len(uv)
-        geomid = np.empty(n, np.int32)
-        dist = np.empty(n)
+        geomid, dist = np.empty(len(uv), np.int32), np.empty(len(uv))
+        self._multi_ray(data, camera, camera.rays(uv), geomid, dist)
+        return self._seen(geomid, dist)
+
+    def _multi_ray(self, data, camera: Camera, rays: np.ndarray, geomid, dist) -> None:
+        """``mj_multiRay`` from the camera along ``rays`` (N, 3) into ``geomid`` and ``dist``."""
         mujoco.mj_multiRay(
-            self.model.model, data, camera.position, vec, self._group, 1, -1, geomid, dist, None,
-            n, 1e6,
+            self.model.model, data, camera.position, np.ascontiguousarray(rays).ravel(),
+            self._group, 1, -1, geomid, dist, None, len(rays), 1e6,
         )  # fmt: skip
+
+    def _seen(self, geomid: np.ndarray, dist: np.ndarray):
+        """Body ids int16 (-1: none) and camera depths float32 of rays' hits (geoms, distances)."""
         hit = geomid >= 0
-        body = np.full(n, -1, np.int16)
+        body = np.full(len(geomid), -1, np.int16)
         body[hit] = self._geom_body[geomid[hit]]
         # The rays have unit camera z, so the distance along them is the camera depth.
         return body, np.where(hit, dist, np.inf).astype(np.float32)

@@ -7,7 +7,7 @@ is: these methods search a joint (or a hip and knee together) for where frame t+
 print best, and solve the frame again from there.
 
 :class:`LimbSearch` is a part of :class:`mjtrack.tracker.Tracker` (a mixin): its methods use
-the tracker's state (the anchor ``_ref``, the model, ``_moved``, ``_seen_at_pose``,
+the tracker's state (the anchor ``_ref``, the model, ``_moved``, ``_seen_at_poses``,
 ``_solve_scale``) and keep their own (``_was_hidden``, ``_leg_wait``, ``_leg_fails``,
 ``_leg_off``, ``_legs_off``), which :meth:`Tracker.begin` resets.
 """
@@ -67,12 +67,6 @@ LIMB_PATIENCE = 0.5
 LIMB_WAIT = 0.1
 
 
-def _ncc(a: np.ndarray, b: np.ndarray) -> float:
-    """Normalised cross-correlation of two (n,) arrays."""
-    a, b = a - a.mean(), b - b.mean()
-    return float(np.sum(a * b) / (np.sqrt(np.sum(a * a) * np.sum(b * b)) + 1e-9))
-
-
 class LimbSearch:
     """The re-acquisition of links back in view and the search for legs off the person."""
 
@@ -83,19 +77,34 @@ class LimbSearch:
         normalised cross-correlation over the points the camera sees there, and how many it
         sees. With ``parts`` (N,) int, the lowest of each part's own correlation, over the
         parts the camera sees REACQUIRE_POINTS points of (-1 where it sees none so)."""
-        uv, ok = self._seen_at_pose(ref, q, camera)
-        n = int(ok.sum())
-        if n < REACQUIRE_POINTS:
-            return -1.0, n
-        seen = np.flatnonzero(ok)
-        b = bilinear(stack, uv[seen])[0][:, 0]
-        a = values[seen]
-        if parts is None:
-            return _ncc(a, b), n
-        labels = parts[seen]
-        scores = [_ncc(a[labels == k], b[labels == k]) for k in np.unique(labels)
-                  if np.sum(labels == k) >= REACQUIRE_POINTS]  # fmt: skip
-        return (min(scores) if scores else -1.0), n
+        return self._print_matches([q], ref, camera, stack, values, parts)[0]
+
+    def _print_matches(self, qs, ref: Samples, camera: Camera, stack, values,
+                       parts: np.ndarray | None = None) -> list[tuple[float, int]]:  # fmt: skip
+        """:meth:`_print_match` at each pose of ``qs`` (C, nq), all at once (a search scores
+        dozens of poses): the correlation and the count of seen points of each pose."""
+        uvs, ok = self._seen_at_poses(ref, np.asarray(qs), camera)
+        n = ok.sum(axis=1)
+        ok &= (n >= REACQUIRE_POINTS)[:, None]  # (too few seen: -1, not scored)
+        pose, point = np.nonzero(ok)
+        if not len(pose):
+            return [(-1.0, int(k)) for k in n]
+        a, b = values[point], bilinear(stack, uvs[pose, point])[0][:, 0]
+        # One correlation per pose and part, from sums over each (pose, part) group.
+        n_parts = 1 if parts is None else int(parts.max()) + 1
+        group = pose * n_parts + (0 if parts is None else parts[point])
+        size = len(qs) * n_parts
+        count = np.bincount(group, minlength=size)
+        with np.errstate(invalid="ignore"):  # (an empty group: not scored)
+            da = a - (np.bincount(group, a, size) / count)[group]
+            db = b - (np.bincount(group, b, size) / count)[group]
+        ab, aa, bb = (np.bincount(group, x, size) for x in (da * db, da * da, db * db))
+        ncc = (ab / (np.sqrt(aa * bb) + 1e-9)).reshape(-1, n_parts)
+        ncc[(count < REACQUIRE_POINTS).reshape(-1, n_parts)] = np.inf
+        best = ncc.min(axis=1)
+        return [
+            (float(x) if np.isfinite(x) else -1.0, int(k)) for x, k in zip(best, n, strict=True)
+        ]
 
     def _print_values(self, sigma: float) -> np.ndarray:
         """The start frame's print (N,) at the anchor points, smoothed by ``sigma``."""
@@ -134,15 +143,15 @@ class LimbSearch:
             if len(rows) < REACQUIRE_POINTS:  # the start frame hardly showed it
                 continue
             ref, values = self._ref.subset(rows), ref_values[rows]
-            scores = []
+            qs = []
             for off in grid:
                 trial = vel.copy()
                 trial[i] += off
-                q = self._moved(p.q_t, trial)
-                self.model.clip_to_range(q)
-                scores.append(self._print_match(q, ref, p.cam1, lvr.stack1, values)[0])
+                qs.append(self._moved(p.q_t, trial))
+                self.model.clip_to_range(qs[-1])
+            matches = self._print_matches(qs, ref, p.cam1, lvr.stack1, values)
             # The print's correlation peaks sharply: a step or so off is the solve's to mend.
-            scores = np.array(scores)
+            scores = np.array([ncc for ncc, _ in matches])
             near = np.abs(grid) <= 1.5 * REACQUIRE_STEP
             best = int(np.argmax(np.where(near, -np.inf, scores)))
             if scores[best] > max(scores[near].max() + REACQUIRE_GAIN, REACQUIRE_NCC):
@@ -238,24 +247,29 @@ class LimbSearch:
         # The thigh (0) and the shin with the foot (1) are scored apart (see LIMB_SEEN).
         parts = np.isin(ref.bodies, self._subtree[self._param_body[pair[1]]]).astype(int)
 
-        def match(angles, lv: Level) -> tuple[float, int]:
+        def pose(angles) -> np.ndarray:
             trial = vel.copy()
             if angles is not None:
                 trial[list(pair)] = np.asarray(angles) - base
-            q = self._moved(p.q_t, trial)
-            return self._print_match(q, ref, p.cam1, lv.stack1, values[lv.sigma], parts)
+            return self._moved(p.q_t, trial)
+
+        def scores(pairs, lv: Level = coarse) -> list[tuple[float, float, float]]:
+            """(correlation, or -1 where too little is seen; a; b) for each (a, b) of pairs."""
+            matches = self._print_matches([pose(ab) for ab in pairs], ref, p.cam1, lv.stack1,
+                                          values[lv.sigma], parts)  # fmt: skip
+            return [((ncc if n >= need else -1.0), a, b)
+                    for (ncc, n), (a, b) in zip(matches, pairs, strict=True)]  # fmt: skip
 
         def score(a: float, b: float, lv: Level = coarse) -> tuple[float, float, float]:
-            ncc, n = match((a, b), lv)
-            return (ncc if n >= need else -1.0), a, b
+            return scores([(a, b)], lv)[0]
 
         def around(best, step: float, lv: Level = coarse):
             near = step * np.arange(-2, 3)
-            return max([best, *(score(a, b, lv)
-                                for a in np.clip(best[1] + near, lo[0], hi[0])
-                                for b in np.clip(best[2] + near, lo[1], hi[1]))])  # fmt: skip
+            return max([best, *scores([(a, b) for a in np.clip(best[1] + near, lo[0], hi[0])
+                                       for b in np.clip(best[2] + near, lo[1], hi[1])], lv)])  # fmt: skip
 
-        now, n = match(None, coarse)
+        now, n = self._print_match(pose(None), ref, p.cam1, coarse.stack1, values[coarse.sigma],
+                                   parts)  # fmt: skip
         if n < need or now >= LIMB_LOST:
             return None, "on"
         # How well the finest scale shows the print near the current pose (which may be a
@@ -270,7 +284,7 @@ class LimbSearch:
         if fine_now + LIMB_GAIN > 1.0:
             return None, "kept"
         grid = [np.arange(lo[k], hi[k] + 1e-9, LIMB_STEP) for k in range(2)]
-        ranked = sorted((score(a, b) for a in grid[0] for b in grid[1]), reverse=True)
+        ranked = sorted(scores([(a, b) for a in grid[0] for b in grid[1]]), reverse=True)
         # The few best at the coarsest scale, each refined there and then at the finest,
         # where the print's correlation peaks sharply.
         best = max(around(score(*around(c, LIMB_STEP / 3)[1:], fine), step, fine)

@@ -21,6 +21,7 @@ the moved pose: the iteration is Gauss-Newton on the brightness difference.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -599,25 +600,45 @@ class Tracker(LimbSearch, PersonRows):
         turn = float(q[self._yaw_qadr] - self.ref_frame[1][self._yaw_qadr])
         return abs(wrap_angle(turn))
 
-    def _seen_points(self, points: Samples, world: np.ndarray, camera: Camera, lookup):
-        """The pixels (N, 2) and camera depths (N,), m, of ``points`` (at ``world`` (N, 3), m),
-        and whether the camera sees each (N,) bool: the maps there (``lookup``: pixels to body
-        ids and depths) show its body within ``anchor_depth_tol`` of its depth."""
-        pc = camera.to_camera(world)
-        uv, z = camera.image_of(pc), pc[:, 2]
+    def _seen_points(self, bodies: np.ndarray, world: np.ndarray, camera: Camera, lookup):
+        """The pixels (..., N, 2) and camera depths (..., N), m, of points on ``bodies`` (N,)
+        at ``world`` (..., N, 3), m, and whether the camera sees each (..., N) bool: the maps
+        there (``lookup``: pixels to body ids and depths) show its body within
+        ``anchor_depth_tol`` of its depth."""
+        pc = camera.to_camera(world.reshape(-1, 3))
+        uv = camera.image_of(pc).reshape(*world.shape[:-1], 2)
+        z = pc[:, 2].reshape(world.shape[:-1])
         seen_body, seen_depth = lookup(uv)
-        ok = seen_body == points.bodies
+        ok = seen_body == bodies
         ok &= np.abs(seen_depth - z) < self.options.anchor_depth_tol
         return uv, z, ok
 
     def _seen_at_pose(self, points: Samples, q: np.ndarray, camera: Camera):
         """The pixels (N, 2) of ``points`` with the model at pose ``q``, and whether the camera
         sees each there (N,) bool: rays cast through their pixels (see :meth:`_seen_points`)."""
-        d = self.model.kinematics(q, self._data_w)
-        world = points.posed(d)[0]
-        uv, _, ok = self._seen_points(
-            points, world, camera, lambda px: self._seen_at(d, camera, px)
-        )
+        uv, ok = self._seen_at_poses(points, q[None], camera)
+        return uv[0], ok[0]
+
+    def _seen_at_poses(self, points: Samples, qs: np.ndarray, camera: Camera):
+        """:meth:`_seen_at_pose` at each pose of ``qs`` (C, nq): pixels (C, N, 2) and seen
+        (C, N) bool. With ray-cast maps, the points of all poses are placed, projected and
+        looked up at once (see :meth:`RaycastMaps.lookup_poses`)."""
+        if not isinstance(self._maps, RaycastMaps):  # rendered maps: a render a pose
+            seen = []
+            for q in qs:
+                d = self.model.kinematics(q, self._data_w)
+                lookup = functools.partial(self._seen_at, d, camera)
+                seen.append(self._seen_points(points.bodies, points.posed(d)[0], camera, lookup))
+            return np.stack([s[0] for s in seen]), np.stack([s[2] for s in seen])
+        C, N = len(qs), len(points)
+        xpos, xmat = np.empty((C, N, 3)), np.empty((C, N, 3, 3))
+        for c, q in enumerate(qs):
+            d = self.model.kinematics(q, self._data_w)
+            xpos[c], xmat[c] = d.xpos[points.bodies], d.xmat[points.bodies].reshape(-1, 3, 3)
+        world = xpos + np.einsum("cnij,nj->cni", xmat, points.local)
+        stride = self._map_stride(camera)
+        uv, _, ok = self._seen_points(points.bodies, world, camera,
+                                      lambda uv: self._maps.lookup_poses(qs, camera, uv, stride))  # fmt: skip
         return uv, ok
 
     def _seen_next(self, samples: Samples, anchors: Samples | None, q_pred: np.ndarray,
@@ -640,7 +661,7 @@ class Tracker(LimbSearch, PersonRows):
         """The anchor points that frame t shows (not hidden, not turned away)."""
         ref = self._ref
         world, xmat = ref.posed(data)
-        uv, z, ok = self._seen_points(ref, world, camera, maps.lookup)
+        uv, z, ok = self._seen_points(ref.bodies, world, camera, maps.lookup)
         ok &= np.isfinite(uv).all(axis=1)
         ok &= (uv[:, 0] >= 0) & (uv[:, 0] <= camera.width - 1)
         ok &= (uv[:, 1] >= 0) & (uv[:, 1] <= camera.height - 1)

@@ -66,6 +66,22 @@ def test_bilinear_samples_inside_the_image_and_zeroes_the_rest():
     np.testing.assert_allclose(val[: len(inside)], bilinear(stack, inside)[0])
 
 
+def test_bilinear_samples_more_points_than_remap_takes_rows_in_the_same_way():
+    """OpenCV's remap takes maps of fewer than 2**15 rows: more points (a search's poses at
+    once) are sampled as they are alone, invalid ones included."""
+    from mjtrack.images import bilinear
+
+    rng = np.random.default_rng(0)
+    stack = rng.uniform(0, 255, (48, 64, 3)).astype(np.float32)
+    uv = rng.uniform([-2, -2], [66, 50], (2**15 + 77, 2))
+    uv[5] = np.nan
+    val, ok = bilinear(stack, uv)
+    assert val.shape == (len(uv), 3) and 0 < ok.sum() < len(uv)
+    parts = [bilinear(stack, uv[i : i + 5000]) for i in range(0, len(uv), 5000)]
+    np.testing.assert_array_equal(val, np.concatenate([p[0] for p in parts]))
+    np.testing.assert_array_equal(ok, np.concatenate([p[1] for p in parts]))
+
+
 def test_bad_cameras_are_reported():
     with pytest.raises(MjtrackError, match="fovy"):
         Camera.look_at([0, 0, 0], [0, 1, 0], width=10, height=10, fovy=200)

@@ -9,7 +9,7 @@ import pytest
 
 from mjtrack.body import BodySize
 from mjtrack.camera import Camera
-from mjtrack.images import to_gray
+from mjtrack.images import smoothed_stack, to_gray
 from mjtrack.motions import Motion
 from mjtrack.params import resolve
 from mjtrack.tracker import Tracker, TrackOptions
@@ -224,16 +224,64 @@ def test_a_leg_that_shows_its_print_near_where_it_is_is_not_searched_for(
     monkeypatch.setattr("mjtrack.search.LIMB_LOST", 1.01)  # "lost" wherever it is
     tracker = Tracker(body_model, pset, options=TrackOptions(reacquire=False))
     tracker.begin(img0, q0, cam)
-    calls = []
-    match = tracker._print_match
-    monkeypatch.setattr(tracker, "_print_match", lambda *a: calls.append(1) or match(*a))
+    scored = []  # the poses scored
+    matches = tracker._print_matches
+    monkeypatch.setattr(tracker, "_print_matches",
+                        lambda qs, *a: scored.extend(qs) or matches(qs, *a))  # fmt: skip
     zero = np.zeros(len(pset))
     q1, _, _ = tracker.step(1, q0, (img0, img0), (cam, cam), zero, keys=(0, 0))
     n_legs = len(tracker._limb_pairs)
     # Per leg: the look where the model has it, and the one at its pose at the finest scale.
-    assert len(calls) == n_legs * 2, len(calls)
+    assert len(scored) == n_legs * 2, len(scored)
     assert not any(tracker._leg_off), tracker._leg_off
     assert np.abs(q1 - q0).max() < math.radians(1.0)
+
+
+def test_the_print_of_many_poses_is_scored_as_each_pose_alone(body_model, scene):
+    """LimbSearch._print_matches, which scores a search's poses at once, gives for each pose
+    the lowest of its parts' normalised cross-correlations over the points seen there (parts
+    seen at fewer than REACQUIRE_POINTS points left out; -1 where none is left), and the count
+    of points seen."""
+    from mjtrack.images import bilinear
+    from mjtrack.search import REACQUIRE_POINTS
+
+    pset = resolve(body_model, "walk", side="right")
+    q0, _, _, img0, img1, cam = two_frames(body_model, scene, pset, {"right_knee": 0.05})
+    tracker = Tracker(body_model, pset, options=TrackOptions())
+    tracker.begin(img0, q0, cam)
+    m = body_model.model
+    thigh, shin = m.body("right_thigh").id, m.body("right_shin").id
+    rows = np.flatnonzero(np.isin(tracker._ref.bodies, tracker._subtree[thigh]))
+    ref = tracker._ref.subset(rows)
+    parts = np.isin(ref.bodies, tracker._subtree[shin]).astype(int)
+    values = tracker._print_values(1.5)[rows]
+    stack = smoothed_stack(to_gray(img1), 1.5)
+    hip, knee = (m.jnt_qposadr[body_model.joint_id(n)] for n in ("right_hip_flex", "right_knee"))
+    qs = np.repeat(q0[None], 9, axis=0)
+    qs[:, hip] += np.linspace(-1.2, 1.2, 9)
+    qs[:, knee] += np.linspace(0.0, 1.4, 9)
+    qs[0] = q0  # the leg where it is (0.05 rad from frame 1's)
+    qs[8, :3] += [0.0, 0.0, 5.0]  # out of view
+
+    def ncc(a, b):
+        a, b = a - a.mean(), b - b.mean()
+        return np.sum(a * b) / (np.sqrt(np.sum(a * a) * np.sum(b * b)) + 1e-9)
+
+    got = tracker._print_matches(qs, ref, cam, stack, values, parts)
+    whole = tracker._print_matches(qs, ref, cam, stack, values)
+    for q, (score, n), (score_whole, n_whole) in zip(qs, got, whole, strict=True):
+        uv, ok = tracker._seen_at_pose(ref, q, cam)
+        assert n == n_whole == ok.sum()
+        b = bilinear(stack, uv[ok])[0][:, 0] if ok.any() else np.zeros(0)
+        a, labels = values[ok], parts[ok]
+        each = [ncc(a[labels == k], b[labels == k]) for k in (0, 1)
+                if np.sum(labels == k) >= REACQUIRE_POINTS]  # fmt: skip
+        # (The print is float32: summed in float64 the correlations agree to about 1e-8.)
+        assert score == pytest.approx(min(each) if each else -1.0, abs=1e-6)
+        enough = ok.sum() >= REACQUIRE_POINTS
+        assert score_whole == pytest.approx(ncc(a, b) if enough else -1.0, abs=1e-6)
+    scores = [s for s, _ in got]
+    assert got[8] == (-1.0, 0) and scores[0] > 0.7 and max(scores[1:]) < scores[0] - 0.3
 
 
 def test_a_jump_is_a_residual_far_above_its_level_or_a_sudden_rise_above_it(body_model):

@@ -143,6 +143,35 @@ def test_looking_up_points_casts_the_rays_the_maps_would(body_model, posed, stri
     np.testing.assert_array_equal(depth, expect_depth)
 
 
+@pytest.mark.parametrize("stride", [1, 2])
+def test_looking_up_many_poses_at_once_gives_each_pose_s_own_lookup(body_model, posed, stride):
+    """RaycastMaps.lookup_poses (one pose per row of a search) equals RaycastMaps.lookup made
+    pose by pose, bit for bit: on the model, off the image, at NaN, and for a pose that
+    reaches behind the camera."""
+    d, c = posed
+    m = body_model.model
+    rc = RaycastMaps(body_model)
+    rng = np.random.default_rng(1)
+    knee, hip = (m.jnt_qposadr[body_model.joint_id(n)] for n in ("right_knee", "right_hip_flex"))
+    qs = np.repeat(d.qpos[None], 7, axis=0)
+    qs[:, knee] += np.linspace(-0.6, 0.6, 7)
+    qs[:, hip] -= np.linspace(0.0, 0.9, 7)
+    qs[-1, :2] = c.position[:2] + [0.0, 0.3]  # the body round the camera: the whole image
+    v, u = np.nonzero(rc(d, c).body >= 0)
+    uv = rng.uniform([u.min() - 8, v.min() - 8], [u.max() + 8, v.max() + 8], (7, 300, 2))
+    uv[:, :5] = rng.uniform([-30, -30], [350, 270], (7, 5, 2))
+    uv[2, 5:8] = np.nan
+    body, depth = rc.lookup_poses(qs, c, uv, stride)
+    assert body.shape == depth.shape == (7, 300)
+    work = mujoco.MjData(m)
+    for q, uv_q, body_q, depth_q in zip(qs, uv, body, depth, strict=True):
+        expect_body, expect_depth = rc.lookup(body_model.kinematics(q, work), c, uv_q, stride)
+        np.testing.assert_array_equal(body_q, expect_body)
+        np.testing.assert_array_equal(depth_q, expect_depth)
+    assert (body >= 0).sum() > 500 and (body < 0).sum() > 100
+    assert len(np.unique(body[:6], axis=0)) == 6  # the poses differ where the leg moved
+
+
 def test_maps_of_a_moved_joint_equal_those_cast_afresh(body_model, posed):
     """MovedMaps recasts only where the moved links project, before or after; a search that
     moves one joint at a time (kept or not) sees the maps RaycastMaps gives."""
