@@ -621,9 +621,9 @@ class Tracker(LimbSearch, PersonRows):
 
     def _seen_at_poses(self, points: Samples, qs: np.ndarray, camera: Camera):
         """:meth:`_seen_at_pose` at each pose of ``qs`` (C, nq): pixels (C, N, 2) and seen
-        (C, N) bool. With ray-cast maps, the points of all poses are placed, projected and
-        looked up at once (see :meth:`RaycastMaps.lookup_poses`)."""
-        if not isinstance(self._maps, RaycastMaps):  # rendered maps: a render a pose
+        (C, N) bool. With ray-cast maps and several poses, the points of all poses are
+        placed, projected and looked up at once (see :meth:`RaycastMaps.lookup_poses`)."""
+        if len(qs) == 1 or not isinstance(self._maps, RaycastMaps):  # a pose at a time
             seen = []
             for q in qs:
                 d = self.model.kinematics(q, self._data_w)
