@@ -253,12 +253,13 @@ class LimbSearch:
                 trial[list(pair)] = np.asarray(angles) - base
             return self._moved(p.q_t, trial)
 
-        def scores(pairs, lv: Level = coarse) -> list[tuple[float, float, float]]:
-            """(correlation, or -1 where too little is seen; a; b) for each (a, b) of pairs."""
-            matches = self._print_matches([pose(ab) for ab in pairs], ref, p.cam1, lv.stack1,
-                                          values[lv.sigma], parts)  # fmt: skip
+        def scores(candidates, lv: Level = coarse) -> list[tuple[float, float, float]]:
+            """(correlation, or -1 where too little is seen; a; b) for each of the
+            ``candidates`` (a, b), the hip's and the knee's angles, scored at once."""
+            matches = self._print_matches([pose(ab) for ab in candidates], ref, p.cam1,
+                                          lv.stack1, values[lv.sigma], parts)  # fmt: skip
             return [((ncc if n >= need else -1.0), a, b)
-                    for (ncc, n), (a, b) in zip(matches, pairs, strict=True)]  # fmt: skip
+                    for (ncc, n), (a, b) in zip(matches, candidates, strict=True)]  # fmt: skip
 
         def score(a: float, b: float, lv: Level = coarse) -> tuple[float, float, float]:
             return scores([(a, b)], lv)[0]
