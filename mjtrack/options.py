@@ -135,8 +135,7 @@ class TrackOptions:
         worse).
     symmetry, symmetry_sigma : float
         The prior that pulls hidden far-side limbs toward the near side's mirror image
-        (lambda in grey levels, sigma in rad), weighted by how hidden the limb is (to the
-        power ``priors.HIDDEN_POWER``, 1.5); 0 for none.
+        (lambda in grey levels, sigma in rad), weighted by how hidden the limb is; 0 for none.
     mirror : str
         How hidden far-side limbs follow the near side: "half-period" (walking: the near
         side half a gait period earlier, once the period shows in the series), "copy" (both

@@ -22,7 +22,7 @@
   (the paper's Section 6.4): half a gait period earlier when the near side moves periodically
   ("half-period"), at the same time ("copy"); before a walker's period shows, the swinging
   joints' sum of the two sides is held at the start frame's ("anti-phase": two sines half a
-  period apart sum to a constant); weighted by how hidden the far limb is (HIDDEN_POWER).
+  period apart sum to a constant); weighted by how hidden the far limb is.
 - With ``heading``, the yaw is pulled toward the way the body has gone, forwards or backwards
   (whichever is nearer): people walk and run along their sagittal plane, not across it. For a
   person in profile the image barely tells a profile from a three-quarter view (the shared
@@ -66,13 +66,6 @@ GAIT_WINDOW = 20.0
 #: to 102 each step (the knee differs by 22 to 25 degrees on the stairs' four seeds, by 3 to 9
 #: on the walks, the corner and the CMU walk and run; an elbow by up to 15, the CMU run's).
 LOOKAHEAD_AGREE = math.radians(18.0)
-#: The mirror's weight grows as (how hidden the far limb is) ** HIDDEN_POWER: a limb half
-#: hidden is held at 0.35 of the weight of one wholly hidden. On the notes' 20-run panel
-#: (320x240) and its 640x480 twin, 1.5 rather than 2 gave MPJPE sums of 232.0 and 109.9 mm
-#: (232.8 and 118.6) and 182 and 141 frames past 10 degrees (229 and 132): a far leg that the
-#: image half shows still swings as the near one did (the stairs at seed 3: 41 -> 18 frames).
-#: 1 held it more (187 and 163 frames; the corner at seed 3, 640x480: 4.8 -> 11.5 mm).
-HIDDEN_POWER = 1.5
 FLEXIONS = ("_hip_flex", "_knee", "_shoulder_flex", "_elbow")
 LEG_JOINTS = ("_hip_flex", "_hip_abduct", "_hip_twist", "_knee", "_ankle")
 #: Joints (by name ending) whose mirror keeps the start pose's difference between the sides
@@ -305,7 +298,7 @@ class PosePriors:
                         )
                 L_extra.append(row)
                 b.append(target)
-                c.append((o.symmetry / o.symmetry_sigma) ** 2 * hidden[body] ** HIDDEN_POWER)
+                c.append((o.symmetry / o.symmetry_sigma) ** 2 * hidden[body] ** 2)
         L = np.zeros((len(rows), nv))
         L[np.arange(len(rows)), rows] = 1.0
         if L_extra:

@@ -112,33 +112,6 @@ def test_before_its_period_shows_a_walkers_hidden_swinging_joints_mirror_the_nea
     assert mirrored["left_elbow"] == pytest.approx(0.5 + 0.0)
 
 
-def test_a_far_limb_s_mirror_weighs_with_how_hidden_it_is(body_model):
-    """The mirror row of a far limb weighs (symmetry / symmetry_sigma)**2 times how hidden the
-    limb is to the power HIDDEN_POWER: a half-hidden thigh is held at 0.35 of the weight of a
-    wholly hidden one, and one the camera sees (hidden 0.05 or less) has no row."""
-    from mjtrack.priors import HIDDEN_POWER
-
-    priors, x = _full_priors(body_model)
-    o = priors.options
-    history = []
-    for f in range(16):
-        q = body_model.qpos_from_named({"root_z": 0.9, "right_hip_flex": 0.3 - 0.05 * f})
-        q[x] = 1.2 * f / 30.0
-        history.append(q)
-    dof = body_model.dof_names.index("left_hip_flex")
-    thigh = body_model.model.body("left_thigh").id
-    weights = {}
-    for h in (1.0, 0.5, 0.04):
-        hidden = np.ones(body_model.model.nbody)
-        hidden[thigh] = h
-        L, _, c, _, _ = priors.rows(history, None, history[-1], hidden)
-        rows = [k for k in range(len(L)) if L[k, dof] == 1.0 and np.count_nonzero(L[k]) == 2]
-        weights[h] = c[rows[0]] if rows else None
-    assert weights[1.0] == pytest.approx((o.symmetry / o.symmetry_sigma) ** 2)
-    assert weights[0.5] == pytest.approx(weights[1.0] * 0.5**HIDDEN_POWER)
-    assert 0.3 < weights[0.5] / weights[1.0] < 0.4 and weights[0.04] is None
-
-
 @pytest.mark.parametrize(("speed", "used"), [(0.0, "copy"), (1.2, "half-period")])
 def test_auto_replay_copies_for_a_body_in_place_and_shifts_for_a_walker(body_model, speed, used):
     from mjtrack.symmetry import complete_sides
