@@ -116,21 +116,9 @@ class RaycastMaps:
     ) -> tuple[np.ndarray, np.ndarray]:
         """``self(data, camera, stride).lookup(uv)``, casting rays through only the grid points
         that ``uv`` (N, 2) falls nearest to: body ids (N,) and depths (N,), m."""
-        u0, v0, u1, v1 = _bounding_box(self.model, data, camera)
-        h, w = len(range(v0, v1, stride)), len(range(u0, u1, stride))
-        body = np.full(len(uv), -1, np.int16)
-        depth = np.full(len(uv), np.inf, np.float32)
-        if h == 0 or w == 0:
-            return body, depth
-        j = np.round((uv[:, 0] - u0) / stride)
-        i = np.round((uv[:, 1] - v0) / stride)
-        # (A comparison with NaN is false: a point behind the camera is not inside.)
-        inside = np.flatnonzero((i >= 0) & (i < h) & (j >= 0) & (j < w))
-        cells, back = np.unique((i[inside] * w + j[inside]).astype(np.int64), return_inverse=True)
-        pixels = np.stack([u0 + cells % w * stride, v0 + cells // w * stride], axis=1)
-        cell_body, cell_depth = self._cast(data, camera, pixels.astype(float))
-        body[inside], depth[inside] = cell_body[back], cell_depth[back]
-        return body, depth
+        box = np.array([_bounding_box(self.model, data, camera)])
+        body, depth = self._look_up(box, camera, uv[None], stride, lambda c: data)
+        return body[0], depth[0]
 
     def lookup_poses(
         self, qs: np.ndarray, camera: Camera, uv: np.ndarray, stride: int = 1
@@ -138,13 +126,21 @@ class RaycastMaps:
         """:meth:`lookup` for each pose of ``qs`` (C, nq) at its pixels ``uv`` (C, N, 2): body
         ids (C, N) and depths (C, N), m. The grid cells of all poses are worked out at once,
         and one ``mj_multiRay`` a pose casts their rays (a search scores dozens of poses)."""
-        model, m, d = self.model, self.model.model, self._data
-        C, N = uv.shape[:2]
+        model, d = self.model, self._data
         g = np.flatnonzero(model.body_geom_mask)
-        centres = np.empty((C, len(g), 3))
+        centres = np.empty((len(qs), len(g), 3))
         for c, q in enumerate(qs):
             centres[c] = model.kinematics(q, d).geom_xpos[g]
-        u0, v0, u1, v1 = _boxes(centres, m.geom_rbound[g], camera).T
+        boxes = _boxes(centres, model.model.geom_rbound[g], camera)
+        return self._look_up(boxes, camera, uv, stride, lambda c: model.kinematics(qs[c], d))
+
+    def _look_up(self, boxes: np.ndarray, camera: Camera, uv: np.ndarray, stride: int, posed):
+        """Body ids (C, N) and depths (C, N), m, at the grid points nearest to pixels ``uv``
+        (C, N, 2), pose c's grid on its box ``boxes[c]`` (every ``stride``-th pixel from the
+        corner): a ray through each grid point looked up, one ``mj_multiRay`` a pose
+        (``posed(c)``: the MjData posed as pose c, kinematics done)."""
+        C, N = uv.shape[:2]
+        u0, v0, u1, v1 = boxes.T
         h, w = -(-np.maximum(v1 - v0, 0) // stride), -(-np.maximum(u1 - u0, 0) // stride)
         j = np.round((uv[..., 0] - u0[:, None]) / stride)
         i = np.round((uv[..., 1] - v0[:, None]) / stride)
@@ -161,9 +157,7 @@ class RaycastMaps:
         ends = np.searchsorted(cell_pose, np.arange(C + 1))
         for c in np.flatnonzero(ends[1:] > ends[:-1]):
             mine = slice(ends[c], ends[c + 1])
-            self._multi_ray(
-                model.kinematics(qs[c], d), camera, rays[mine], geomid[mine], dist[mine]
-            )
+            self._multi_ray(posed(c), camera, rays[mine], geomid[mine], dist[mine])
         cell_body, cell_depth = self._seen(geomid, dist)
         body = np.full((C, N), -1, np.int16)
         depth = np.full((C, N), np.inf, np.float32)

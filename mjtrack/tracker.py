@@ -630,12 +630,7 @@ class Tracker(LimbSearch, PersonRows):
                 lookup = functools.partial(self._seen_at, d, camera)
                 seen.append(self._seen_points(points.bodies, points.posed(d)[0], camera, lookup))
             return np.stack([s[0] for s in seen]), np.stack([s[2] for s in seen])
-        C, N = len(qs), len(points)
-        xpos, xmat = np.empty((C, N, 3)), np.empty((C, N, 3, 3))
-        for c, q in enumerate(qs):
-            d = self.model.kinematics(q, self._data_w)
-            xpos[c], xmat[c] = d.xpos[points.bodies], d.xmat[points.bodies].reshape(-1, 3, 3)
-        world = xpos + np.einsum("cnij,nj->cni", xmat, points.local)
+        world = np.stack([points.posed(self.model.kinematics(q, self._data_w))[0] for q in qs])
         stride = self._map_stride(camera)
         uv, _, ok = self._seen_points(points.bodies, world, camera,
                                       lambda uv: self._maps.lookup_poses(qs, camera, uv, stride))  # fmt: skip
