@@ -215,6 +215,11 @@ class TrackOptions:
         Limb pixels within this many map grid steps of a part in front of them are not
         sampled: they mix with the occluder as soon as the model is a little off, and dragged
         a leg behind the other along with it; 0 keeps them.
+    moving_background : bool
+        With a fixed camera: leave out the brightness and anchor rows near the model's outline
+        where the background beside it moves between the two frames (see
+        :mod:`mjtrack.clutter`): through the smoothing they see that motion too, and drag the
+        model along with it.
     visible_next : bool
         Leave out the sample and anchor points that the model, moved by the prediction,
         hides in frame t+1 (a far shin that passes behind the near one, a trunk point behind
@@ -299,6 +304,7 @@ class TrackOptions:
     contour: float = 0.3
     keypoints: float = 0.3
     occlusion_margin: int = 2
+    moving_background: bool = True
     visible_next: bool = True
     refine: int = 0
     anchor_samples: int = 1000

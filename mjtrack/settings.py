@@ -157,6 +157,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "contour": _number(0, 1e3),
         "keypoints": _number(0, 1e3),
         "occlusion_margin": _integer(0, 32),
+        "moving_background": _boolean,
         "visible_next": _boolean,
         "refine": _integer(0, 2),
         "anchor_samples": _integer(0, 1_000_000),

@@ -32,6 +32,7 @@ import numpy as np
 
 from .body import SIDES
 from .camera import Camera
+from .clutter import near_moving_background
 from .images import bilinear, smoothed_stack
 from .jacobian import brightness_rows, group_rows, point_jacobians
 from .maps import RaycastMaps, near_occluder, projected_areas, surface_normals
@@ -62,6 +63,15 @@ FACING_MIN = 0.3
 #: TrackOptions.visible_next), and a set of points keeps those it shows only where they are at
 #: least this share of the set: fewer, and the prediction is likely off.
 NEXT_SEEN = 0.5
+#: Sample and anchor points near moving background are left out only where their body keeps at
+#: least this share of its points (see Tracker._clear_of_moving_background).
+MOVING_KEEP = 0.5
+#: A distal link is searched for in the first frame (Tracker._seed) only where its body has at
+#: least this many rows.
+SEED_MIN_ROWS = 10
+#: The predicted shift of the points (Tracker._clear_of_moving_background) is taken from every
+#: SHIFT_EVERY-th sample point.
+SHIFT_EVERY = 8
 #: A new anchor reference (see TrackOptions.reanchor) once the heading has held within
 #: REANCHOR_HOLD[1] rad for REANCHOR_HOLD[0] s.
 REANCHOR_HOLD = (1 / 3, math.radians(3.0))
@@ -846,6 +856,11 @@ class Tracker(LimbSearch, PersonRows):
                 # The search's result stands in for the missing (or failed) prediction, held
                 # weakly: it lies on a grid.
                 seen = hidden < 0.5 if not self._silhouettes else np.ones_like(distal)
+                # ... and those without rows of their own (left out near moving background,
+                # see _clear_of_moving_background): every start would judge them alike.
+                bodies = p.levels[-1].samples.bodies
+                rows = np.bincount(bodies[bodies >= 0], minlength=self.model.model.nbody)
+                seen = seen & (rows[self._param_body] >= SEED_MIN_ROWS)
                 vel = self._seed(p, vel, np.flatnonzero(distal & seen))
                 p = dataclasses.replace(p, r=vel, r_prior=vel, prior_c=0.01 * p.prior_c)
             cur, it = self._coarse_to_fine(p, vel, free)
@@ -981,6 +996,12 @@ class Tracker(LimbSearch, PersonRows):
         self._retire_frames({k0, k1})
         stacks0 = [self._stack(k0, images[0], s) for s in sigmas]
         stacks1 = [self._stack(k1, images[1], s) for s in sigmas]
+        # With a prediction (on the first frame the body's own motion would count as the
+        # background's) and a fixed camera (where a still background stays put):
+        if o.moving_background and r.any() and _same_camera(*cameras):
+            e0, e1 = stacks0[0][..., 0], stacks1[0][..., 0]
+            samples, anchors = self._clear_of_moving_background(samples, anchors, maps, d, q_t,
+                                                                r, cam0, e0, e1, sigmas[0])  # fmt: skip
         iu = samples.uv[:, 0].astype(int)
         iv = samples.uv[:, 1].astype(int)
         templates = [s0[iv, iu, 0] for s0 in stacks0]
@@ -1005,6 +1026,33 @@ class Tracker(LimbSearch, PersonRows):
             samples = Samples.join(samples, kp)
             on_person = np.concatenate([on_person, confidence])
         return _Rows(samples, templates, stacks1, stacks_sil, sigmas, on_person)
+
+    def _clear_of_moving_background(self, samples, anchors, maps, d, q_t, r, camera, e0, e1,
+                                    sigma):  # fmt: skip
+        """The sample and anchor points away from background that moves between frames t and
+        t+1 (``e0``, ``e1``: smoothed at the coarsest ``sigma``; a fixed camera), see
+        :mod:`mjtrack.clutter`. Background counts from the model's outline (at pose ``q_t``,
+        in ``d``) plus the prediction ``r``'s largest shift of a point and twice ``sigma``; a
+        point within twice ``sigma`` more of a change is left out; a set is kept whole where
+        fewer than MOVING_KEEP of its points would be left."""
+        some = samples.subset(slice(None, None, SHIFT_EVERY))
+        moved = some.posed(self.model.kinematics(self._moved(q_t, r), self._data_w))[0]
+        shift = np.linalg.norm(camera.image_of(camera.to_camera(moved)) - some.uv, axis=1)
+        gap = float(np.percentile(np.nan_to_num(shift, nan=0.0), 98)) + 2 * sigma + 2
+        uv = samples.uv  # frame t's pixels; an anchor's uv is the reference image's
+        if anchors is not None:
+            uv = np.concatenate([uv, camera.image_of(camera.to_camera(anchors.posed(d)[0]))])
+        near = near_moving_background(
+            uv, maps, e0, e1, gap=gap, reach=2 * sigma + 1, step=max(round(sigma / 2), 1)
+        )
+        if not near.any():
+            return samples, anchors
+        out = []
+        for points, off in ((samples, near[: len(samples)]), (anchors, near[len(samples) :])):
+            if points is not None and (~off).sum() >= MOVING_KEEP * len(off):
+                points = points.subset(np.flatnonzero(~off))
+            out.append(points)
+        return out[0], out[1]
 
     def _problem(self, frame, q_t, basis, r, prediction, d, hidden, rows: _Rows, images,
                  cameras) -> Problem:  # fmt: skip
@@ -1147,6 +1195,15 @@ class Tracker(LimbSearch, PersonRows):
         if self._ref is not None and status == "ok" and self._settled_after_turn(q_next):
             self.set_reference(image1, q_next, cam1, frame=f1)
         return q_next, vel, clipped, support, status
+
+
+def _same_camera(a: Camera, b: Camera) -> bool:
+    """Whether two frames' cameras are one (a fixed camera: still background stays put)."""
+    return a is b or (
+        (a.width, a.height, a.focal) == (b.width, b.height, b.focal)
+        and np.array_equal(a.position, b.position)
+        and np.array_equal(a.rotation, b.rotation)
+    )
 
 
 def _facing(world: np.ndarray, normal: np.ndarray, camera: Camera) -> np.ndarray:

@@ -413,6 +413,66 @@ def test_points_another_part_hides_in_the_next_frame_are_left_out(body_model, sc
     assert rows[False] - rows[True] > 50, rows
 
 
+def test_rows_beside_background_that_moves_are_left_out(body_model, scene):
+    """A textured band on the background along the body's right side slides 4 pixels between
+    frames t and t+1 (a fixed camera): the sample points within reach of it are left out, all
+    the others are kept; with the band still, or the camera moved, every point is kept."""
+    import cv2
+
+    render, cam = scene
+    q0 = body_model.qpos_from_named({"root_z": 0.93, "right_elbow": 20}, degrees=True)
+    away = q0.copy()
+    away[body_model.model.jnt_qposadr[body_model.joint_id("root_x")]] += 5.0
+    image = render(q0)
+    body = np.abs(image - render(away)) > 0.5
+    ring = (cv2.dilate(body.astype(np.uint8), np.ones((25, 25), np.uint8)) > 0) & ~body
+    band = ring & (np.arange(cam.width)[None, :] > np.nonzero(body)[1].mean())
+    texture = np.random.default_rng(0).uniform(0, 255, (cam.height, cam.width + 8))
+    f0, f1 = image.copy(), image.copy()
+    f0[band] = texture[:, 4:-4][band]
+    f1[band] = texture[:, :-8][band]
+    pset = resolve(body_model, "full")
+    tracker = Tracker(body_model, pset)
+    d0 = body_model.kinematics(q0, mujoco.MjData(body_model.model))
+    maps = tracker._maps_at(d0, cam)
+    samples = tracker._pick(maps, d0, cam, None, (0,))
+    sigma = tracker._sigmas(cam, float(np.median(samples.depth)))[0]
+    e0, e1 = (smoothed_stack(f, sigma)[..., 0] for f in (f0, f1))
+    r = np.zeros(len(pset))
+    r[0] = 1e-3  # a prediction of a millimetre
+    kept = tracker._clear_of_moving_background(samples, None, maps, d0, q0, r, cam, e0, e1, sigma)[
+        0
+    ]
+    is_kept = np.isin(samples.uv.view(complex).ravel(), kept.uv.view(complex).ravel())
+    # How far each sample is from the band, pixels.
+    dist = cv2.distanceTransform((~band).astype(np.uint8), cv2.DIST_L2, 5)
+    at = dist[samples.uv[:, 1].astype(int), samples.uv[:, 0].astype(int)]
+    bound = (2 * sigma + 2) + (2 * sigma + 1) + 2  # the gap (little shift), reach and rounding
+    assert (~is_kept).sum() > 100, (~is_kept).sum()
+    assert np.all(at[~is_kept] < bound)
+    assert np.all(is_kept[at > bound])
+    # An anchor is judged where frame t has it, not by its pixel in the reference image.
+    anchors = dataclasses.replace(samples, uv=samples.uv + [60.0, 0.0])
+    both = tracker._clear_of_moving_background(samples, anchors, maps, d0, q0, r, cam, e0, e1,
+                                               sigma)  # fmt: skip
+    assert np.array_equal(both[0].uv, kept.uv)
+    # (frame t's pixel of an anchor is its point's projection, a fraction of a pixel off)
+    anchor_kept = np.isin((samples.uv + [60.0, 0.0]).view(complex).ravel(),
+                          both[1].uv.view(complex).ravel())  # fmt: skip
+    assert np.sum(anchor_kept != is_kept) < 0.02 * len(samples), np.sum(anchor_kept != is_kept)
+    still = tracker._clear_of_moving_background(samples, None, maps, d0, q0, r, cam, e0, e0, sigma)[
+        0
+    ]
+    assert len(still) == len(samples)
+    # In a step: with moving_background off, or the camera moved, every point is kept.
+    moved = Camera.look_at([1.2, -2.61, 1.2], [0, 0, 0.95], width=320, height=240, fovy=45)
+    rows = {}
+    for on, cams in ((True, (cam, cam)), (False, (cam, cam)), (True, (cam, moved))):
+        t = Tracker(body_model, pset, options=TrackOptions(moving_background=on, anchor=0))
+        rows[on, cams[1] is cam] = t.step(0, q0, (f0, f1), cams, r, keys=(0, 1))[2].samples
+    assert rows[False, True] == rows[True, False] > rows[True, True] + 100, rows
+
+
 @pytest.mark.parametrize("stop_rise", [0.0, 1.2])
 def test_a_knee_that_reverses_is_solved_again_from_a_stop(body_model, scene, stop_rise):
     """The near knee straightens by 8 degrees while the prediction has it bend on by 10: the

@@ -400,3 +400,25 @@ def test_the_first_frames_search_leaves_a_hidden_forearm_alone(tmp_path):
     i = s.model.joint_names.index("left_elbow")
     err = np.degrees(np.abs(res.arrays["qpos"][:, i] - truth["qpos"][:4, i]))
     assert err.max() < 5.0, err
+
+
+def test_a_board_moving_behind_a_jumper_does_not_drag_the_model(tmp_path):
+    """The bench's cluttered CMU jump (a textured board swinging behind the person, a fixed
+    camera), tracked from its truth at frame 200: the board's edge crosses the person's back
+    from frame 236, and the rows near the outline saw it move. Without leaving them out
+    (TrackOptions.moving_background) the arms swung up and the root went 1.3 m astray by frame
+    276; with it, the root stays within 11 mm."""
+    path = SHARED_DATA / "mocap" / "cmu_16_01_jump.bvh"
+    if not path.exists():
+        pytest.skip(f"shared data not found: {path}")
+    from mjtrack.result import load_npz
+    from mjtrack.run import run_sequence
+    from mjtrack.sequence import Sequence
+    from mjtrack.synth import synthesise
+
+    s = Sequence(synthesise(tmp_path / "seq", mocap=path, frames=290, clutter=True))
+    frames = list(range(200, 290))
+    res = run_sequence(s, params="full", start=200, frames=frames, warn=lambda m: None)
+    truth = load_npz(s.truth_path(), "truth")
+    root = np.linalg.norm(res.arrays["qpos"][:, :3] - truth["qpos"][frames, :3], axis=1)
+    assert root.max() < 0.05, root.max()
