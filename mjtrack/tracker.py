@@ -63,11 +63,11 @@ FACING_MIN = 0.3
 #: TrackOptions.visible_next), and a set of points keeps those it shows only where they are at
 #: least this share of the set: fewer, and the prediction is likely off.
 NEXT_SEEN = 0.5
-#: Sample and anchor points near moving background are left out only where their body keeps at
-#: least this share of its points (see Tracker._clear_of_moving_background).
+#: Sample and anchor points near moving background are left out only where at least this share
+#: of their set is left (see Tracker._clear_of_moving_background).
 MOVING_KEEP = 0.5
-#: A distal link is searched for in the first frame (Tracker._seed) only where its body has at
-#: least this many rows.
+#: A distal link is searched for (Tracker._seed: the first frame, or a solve after a jump in
+#: the residual) only where its body has at least this many rows.
 SEED_MIN_ROWS = 10
 #: The predicted shift of the points (Tracker._clear_of_moving_background) is taken from every
 #: SHIFT_EVERY-th sample point.
@@ -654,13 +654,7 @@ class Tracker(LimbSearch, PersonRows):
         match in frame t+1. Where fewer than NEXT_SEEN of a set would be left (a prediction
         far off), the set is kept whole."""
         both = samples if anchors is None else Samples.join(samples, anchors)
-        ok = self._seen_at_pose(both, q_pred, camera)[1]
-        out = []
-        for points, seen in ((samples, ok[: len(samples)]), (anchors, ok[len(samples) :])):
-            if points is not None and seen.sum() >= NEXT_SEEN * len(seen):
-                points = points.subset(np.flatnonzero(seen))
-            out.append(points)
-        return out[0], out[1]
+        return _keep(samples, anchors, self._seen_at_pose(both, q_pred, camera)[1], NEXT_SEEN)
 
     def _visible_anchors(self, maps, data: mujoco.MjData, camera: Camera, frame: int):
         """The anchor points that frame t shows (not hidden, not turned away)."""
@@ -1037,22 +1031,17 @@ class Tracker(LimbSearch, PersonRows):
         fewer than MOVING_KEEP of its points would be left."""
         some = samples.subset(slice(None, None, SHIFT_EVERY))
         moved = some.posed(self.model.kinematics(self._moved(q_t, r), self._data_w))[0]
-        shift = np.linalg.norm(camera.image_of(camera.to_camera(moved)) - some.uv, axis=1)
+        shift = np.linalg.norm(camera.project(moved) - some.uv, axis=1)
         gap = float(np.percentile(np.nan_to_num(shift, nan=0.0), 98)) + 2 * sigma + 2
         uv = samples.uv  # frame t's pixels; an anchor's uv is the reference image's
         if anchors is not None:
-            uv = np.concatenate([uv, camera.image_of(camera.to_camera(anchors.posed(d)[0]))])
+            uv = np.concatenate([uv, camera.project(anchors.posed(d)[0])])
         near = near_moving_background(
             uv, maps, e0, e1, gap=gap, reach=2 * sigma + 1, step=max(round(sigma / 2), 1)
         )
         if not near.any():
             return samples, anchors
-        out = []
-        for points, off in ((samples, near[: len(samples)]), (anchors, near[len(samples) :])):
-            if points is not None and (~off).sum() >= MOVING_KEEP * len(off):
-                points = points.subset(np.flatnonzero(~off))
-            out.append(points)
-        return out[0], out[1]
+        return _keep(samples, anchors, ~near, MOVING_KEEP)
 
     def _problem(self, frame, q_t, basis, r, prediction, d, hidden, rows: _Rows, images,
                  cameras) -> Problem:  # fmt: skip
@@ -1195,6 +1184,18 @@ class Tracker(LimbSearch, PersonRows):
         if self._ref is not None and status == "ok" and self._settled_after_turn(q_next):
             self.set_reference(image1, q_next, cam1, frame=f1)
         return q_next, vel, clipped, support, status
+
+
+def _keep(samples: Samples, anchors: Samples | None, keep: np.ndarray, share: float):
+    """``samples`` and ``anchors`` with only the points ``keep`` (one bool for each sample,
+    then each anchor) marks; a set keeps all its points where fewer than ``share`` of them
+    are marked."""
+    out = []
+    for points, mine in ((samples, keep[: len(samples)]), (anchors, keep[len(samples) :])):
+        if points is not None and mine.sum() >= share * len(mine):
+            points = points.subset(np.flatnonzero(mine))
+        out.append(points)
+    return out[0], out[1]
 
 
 def _same_camera(a: Camera, b: Camera) -> bool:
