@@ -46,11 +46,7 @@ from .symmetry import IN_PLACE_SPEED, gait_period, in_place, joint_pairs, shifte
 
 #: Joints (by name ending) with a prior toward the neutral pose (see PosePriors.rows):
 #: rotations a side view sees mostly in depth, and the ankle, whose foot shows few pixels.
-#: Not the root's pitch: a side view sees it, and a trunk that leans (a jump's crouch, a
-#: squat) leans at the pelvis as much as at the waist; held at its start value, the lean went
-#: into the waist and the hips (the CMU jump, its pelvis 31 degrees forward in the crouch:
-#: 11.5 -> 9.7 mm and 44 -> 31 frames past 10 degrees at 320x240; the squat 27.4 -> 23.5 mm).
-WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_roll", "_ankle")
+WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle")
 #: Joints (by name ending) that swing to and fro about as sines in walking and running, the two
 #: sides half a period apart: before the period shows, the hidden far one mirrors the near one
 #: (their sum stays at the start frame's).
