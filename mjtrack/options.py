@@ -115,7 +115,8 @@ class TrackOptions:
         Warn when the condition number passes this.
     pose_prior, pose_sigma, ankle_sigma : float
         A prior toward the start (or neutral) pose on the rotations a side view sees least
-        (abduction, twist, lateral bend, root pitch and roll, and the ankles): lambda in grey
+        (abduction, twist, lateral bend, root pitch and roll, and the ankles; the root's
+        pitch not while the body stays in place, see ``priors.FREE_IN_PLACE``): lambda in grey
         levels and sigma in rad (ankle_sigma for the ankles: loose, since the foot shows
         enough to be seen where it moves: the procedural stairs' near ankle, which swings from
         -27 to 25 degrees, was held 20 degrees off the truth at 0.6 rad).

@@ -47,6 +47,13 @@ from .symmetry import IN_PLACE_SPEED, gait_period, in_place, joint_pairs, shifte
 #: Joints (by name ending) with a prior toward the neutral pose (see PosePriors.rows):
 #: rotations a side view sees mostly in depth, and the ankle, whose foot shows few pixels.
 WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle")
+#: Of those, the joints let go while the body stays in place (see PosePriors.stays_in_place):
+#: a squat or a jump's crouch leans at the pelvis as well as at the waist, and there the
+#: floor prior holds the feet, so the legs hold the pelvis. (Held, the lean went into the
+#: waist and the hips: the CMU jump's pelvis, 31 degrees forward in the crouch, was tracked
+#: 9-11 degrees short. Let go throughout, a walker's pitch could run away: the procedural
+#: stairs lost the body twice in 16 runs, the pitch going to 160 degrees.)
+FREE_IN_PLACE = ("root_pitch",)
 #: Joints (by name ending) that swing to and fro about as sines in walking and running, the two
 #: sides half a period apart: before the period shows, the hidden far one mirrors the near one
 #: (their sum stays at the start frame's).
@@ -151,6 +158,9 @@ class PosePriors:
             for j, name in enumerate(model.joint_names)
             if m.jnt_type[j] == HINGE and name.endswith(WEAK_JOINTS)
         ]
+        self._free_in_place = {
+            int(m.jnt_dofadr[model.joint_id(n)]) for n in FREE_IN_PLACE if n in model.joint_names
+        }
         estimated = set(params.names)
         #: (far dof, near qpos address, far body) of each estimated far joint and its mirror.
         self.pairs = [
@@ -234,7 +244,10 @@ class PosePriors:
         if o.pose_prior > 0:
             centre = history[0] if o.pose_centre == "start" and history else None
             turn, share, swing = self.path_turn(history, q_t)
+            free = self._free_in_place if self.stays_in_place(history) else set()
             for dof, sigma in self._weak:
+                if dof in free:
+                    continue
                 weight = (o.pose_prior / sigma) ** 2
                 target = 0.0 if centre is None else float(centre[self._dof_qadr[dof]])
                 sign = self._twist_sign.get(dof) if centre is not None else None

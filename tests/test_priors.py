@@ -195,3 +195,23 @@ def test_coupled_rows_once_the_body_is_seen_to_walk(body_model):
         coupled = _twist_rows(priors, body_model, history[: t + 1])[0]
         assert set(coupled) == (set(TWISTS) if walks else set()), t
     assert coupled  # it did start walking
+
+
+def _pitch_rows(priors, body_model, history) -> int:
+    """How many prior rows hold the root's pitch at the last pose."""
+    m = body_model.model
+    L = priors.rows(history, None, history[-1], np.zeros(m.nbody))[0]
+    return int(np.count_nonzero(L[:, m.jnt_dofadr[body_model.joint_id("root_pitch")]]))
+
+
+def test_the_pitch_prior_lets_go_while_the_body_stays_in_place(body_model):
+    """A squat leans at the pelvis: standing, the root's pitch has no prior row; walking, it
+    has one (a walker's free pitch could run away), and so it has on the first frames, before
+    the body is seen to stay."""
+    priors = PosePriors(body_model, resolve(body_model, "full"), ON, fps=FPS)
+    standing = _walk(body_model, [0.0] * 20, speed=0.0)
+    walking = _walk(body_model, [0.0] * 20, speed=1.2)
+    assert _pitch_rows(priors, body_model, standing[:1]) == 1
+    assert _pitch_rows(priors, body_model, standing) == 0
+    assert _pitch_rows(priors, body_model, walking) == 1
+    assert _pitch_rows(priors, body_model, standing + walking) == 1  # it walked off
