@@ -14,8 +14,11 @@ Sequences are synthesised once into a work folder and reused. With several seeds
 and the scene's textures, and the clutter's path, differ by seed), each row gives the mean over
 the seeds' sequences and the last two columns list each seed's MPJPE and frames past 10
 degrees: tracking is deterministic for one sequence, but a small change of input can move it
-far either way, so a figure of one seed says little on its own. Each table is printed as
-Markdown and can be written as Markdown and CSV.
+far either way, so a figure of one seed says little on its own. With several shuffles (the
+``[track] seed``, which chooses the sample pixels), each sequence is also tracked once per
+shuffle, on the same images: a change that helps at one shuffle and loses the body at another
+is seen in one table. Each table is printed as Markdown and can be written as Markdown and
+CSV.
 """
 
 from __future__ import annotations
@@ -92,18 +95,25 @@ def measure(seq_dir: Path, params: str, *, options=None, direction=None, start=N
     }
 
 
-def measure_seeds(seq_dirs: list[Path], params: str, **kw) -> dict:
-    """:func:`measure` on each of ``seq_dirs`` (one per seed): the means of the figures (fps
-    and the stages' times too), with each one's MPJPE as ``mpjpe_seeds``."""
-    ms = [measure(d, params, **kw) for d in seq_dirs]
+def measure_seeds(seq_dirs: list[Path], params: str, *, shuffles=None, options=None,
+                  **kw) -> dict:  # fmt: skip
+    """:func:`measure` on each of ``seq_dirs`` (one per seed), and with ``shuffles`` (the
+    ``[track] seed``s, which choose the sample pixels) on each once per shuffle: the means of
+    the figures over all the runs (fps and the stages' times too), with each seed's MPJPE and
+    frames past 10 degrees as ``mpjpe_seeds`` and ``past_seeds`` (per seed, a list over the
+    shuffles)."""
+    runs = [None] if shuffles is None else [{"seed": s} for s in shuffles]
+    per_seed = [[measure(d, params, options={**(options or {}), **(r or {})}, **kw)
+                 for r in runs] for d in seq_dirs]  # fmt: skip
+    ms = [m for seed in per_seed for m in seed]
     out = {
         k: float(np.mean([m[k] for m in ms]))
         for k in ("joint", "mpjpe", "depth", "root", "past", "fps", "fps_all", "wall")
     }
     out["params"], out["frames"] = ms[0]["params"], ms[0]["frames"]
     out["stages"] = np.mean([m["stages"] for m in ms], axis=0)
-    out["mpjpe_seeds"] = [m["mpjpe"] for m in ms]
-    out["past_seeds"] = [m["past"] for m in ms]
+    out["mpjpe_seeds"] = [[m["mpjpe"] for m in seed] for seed in per_seed]
+    out["past_seeds"] = [[m["past"] for m in seed] for seed in per_seed]
     return out
 
 
@@ -113,19 +123,24 @@ def _fmt(value: float, digits: int) -> str:
 
 
 def _row(name, size, condition, m) -> list:
-    one = len(m["mpjpe_seeds"]) == 1  # (several: past 10 deg is a mean, and each MPJPE follows)
+    # (several runs: past 10 deg is a mean, and each seed's figures follow, a seed's shuffles
+    # joined by commas)
+    one = sum(len(seed) for seed in m["mpjpe_seeds"]) == 1
     row = [name, size, condition, m["params"], m["frames"], _fmt(m["joint"], 2), _fmt(m["mpjpe"], 1),
            _fmt(m["depth"], 1), _fmt(m["root"], 1), int(m["past"]) if one else _fmt(m["past"], 1), _fmt(m["fps"], 0), _fmt(m["fps_all"], 0)]  # fmt: skip
     row += [_fmt(v, 2) for v in m["stages"]]
     if not one:
-        row.append("/".join(_fmt(v, 1) for v in m["mpjpe_seeds"]))
-        row.append("/".join(str(int(v)) for v in m["past_seeds"]))
+        row.append("/".join(",".join(_fmt(v, 1) for v in seed) for seed in m["mpjpe_seeds"]))
+        row.append("/".join(",".join(str(int(v)) for v in seed) for seed in m["past_seeds"]))
     return row
 
 
-def _columns(first: list[str], seeds) -> list[str]:
-    per_seed = ["MPJPE per seed (mm)", "past 10 deg per seed"]
-    return [*first, *FIGURES] + (per_seed if len(seeds) > 1 else [])
+def _columns(first: list[str], seeds, shuffles=None) -> list[str]:
+    if shuffles is not None and len(shuffles) > 1:
+        per_seed = ["MPJPE per seed, per shuffle (mm)", "past 10 deg per seed, per shuffle"]
+    else:
+        per_seed = ["MPJPE per seed (mm)", "past 10 deg per seed"] if len(seeds) > 1 else []
+    return [*first, *FIGURES, *per_seed]
 
 
 def markdown(columns, rows) -> str:
@@ -147,8 +162,10 @@ def _sequence(work: Path, name: str, size: tuple[int, int], frames: int, **kw) -
 
 
 def procedural_suite(work: Path, sizes, profiles, frames: int, log=print, seeds=(0,),
-                     options=None):  # fmt: skip
-    """The procedural motions' table; ``options``: [track] settings for every run."""
+                     options=None, shuffles=None):  # fmt: skip
+    """The procedural motions' table; ``options``: [track] settings for every run;
+    ``shuffles``: each sequence tracked once per ``[track] seed`` of these (see
+    :func:`measure_seeds`)."""
     rows = []
     for motion in MOTIONS:
         for size in sizes:
@@ -157,37 +174,38 @@ def procedural_suite(work: Path, sizes, profiles, frames: int, log=print, seeds=
                 params = (
                     Sequence(seqs[0]).track_settings["params"] if profile == "paper" else profile
                 )
-                m = measure_seeds(seqs, params, options=options)
+                m = measure_seeds(seqs, params, options=options, shuffles=shuffles)
                 rows.append(_row(motion, f"{size[0]}x{size[1]}", params, m))
-                log(f"# {motion} {size[0]}x{size[1]} {params}: {m['wall']:.1f} s a seed")
-    return _columns(["motion", "size", "profile"], seeds), rows
+                log(f"# {motion} {size[0]}x{size[1]} {params}: {m['wall']:.1f} s a run")
+    return _columns(["motion", "size", "profile"], seeds, shuffles), rows
 
 
-def mocap_suite(work: Path, clips, sizes, frames: int, log=print, seeds=(0,), options=None):
+def mocap_suite(work: Path, clips, sizes, frames: int, log=print, seeds=(0,), options=None,
+                shuffles=None):  # fmt: skip
     """The clips' table and the paper's comparisons; ``options``: [track] settings for every
-    run (a comparison's own settings on top)."""
+    run (a comparison's own settings on top); ``shuffles`` as :func:`procedural_suite`'s."""
     rows, comparisons = [], []
     for clip, skeleton in clips:
         for size in sizes:
             for condition, kw in CONDITIONS.items():
                 seqs = [_sequence(work, clip.stem, size, frames, mocap=clip, skeleton=skeleton,
                                   seed=s, **kw) for s in seeds]  # fmt: skip
-                m = measure_seeds(seqs, "full", options=options)
+                m = measure_seeds(seqs, "full", options=options, shuffles=shuffles)
                 rows.append(_row(clip.stem, f"{size[0]}x{size[1]}", condition, m))
-                log(f"# {clip.stem} {size[0]}x{size[1]} {condition}: {m['wall']:.1f} s a seed")
+                log(f"# {clip.stem} {size[0]}x{size[1]} {condition}: {m['wall']:.1f} s a run")
         seqs = [_sequence(work, clip.stem, sizes[0], frames, mocap=clip, skeleton=skeleton, seed=s)
                 for s in seeds]  # fmt: skip
         last = len(Sequence(seqs[0]).frames) - 1
         for name, (variant, direction) in COMPARISONS.items():
             start = last if direction == "backward" else None
             m = measure_seeds(seqs, "full", options={**(options or {}), **variant},
-                              direction=direction, start=start)  # fmt: skip
+                              direction=direction, start=start, shuffles=shuffles)  # fmt: skip
             comparisons.append(_row(clip.stem, f"{sizes[0][0]}x{sizes[0][1]}", name, m))
-            log(f"# {clip.stem} {name}: {m['wall']:.1f} s a seed")
+            log(f"# {clip.stem} {name}: {m['wall']:.1f} s a run")
     return (
-        _columns(["clip", "size", "condition"], seeds),
+        _columns(["clip", "size", "condition"], seeds, shuffles),
         rows,
-        _columns(["clip", "size", "variant"], seeds),
+        _columns(["clip", "size", "variant"], seeds, shuffles),
         comparisons,
     )
 

@@ -167,6 +167,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="frames per sequence (procedural 300; clips: all, 0)")  # fmt: skip
     b.add_argument("--seeds", type=_seeds, default=(0,),
                    help="comma-separated seeds: each row is the mean over them (default 0)")  # fmt: skip
+    b.add_argument("--shuffles", type=_seeds, default=None,
+                   help="comma-separated [track] seeds (the choice of sample pixels): each "
+                   "sequence is tracked once per shuffle, and each row is the mean over all "
+                   "(default: one run, the settings' seed)")  # fmt: skip
     b.add_argument("--work", type=Path, default=Path("mjtrack-bench"), help="sequence cache")
     b.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a [track] setting in every run, e.g. --set ankle_sigma=1.0")  # fmt: skip
@@ -454,8 +458,13 @@ def _bench(args) -> int:
     from .settings import parse_override
 
     overrides = dict(parse_override(s) for s in args.set)
-    # said in each table's title: "(--set a=1 --set b=2)"
-    setting = " ({})".format(" ".join(f"--set {s}" for s in args.set)) if args.set else ""
+    if args.shuffles is not None and "seed" in overrides:
+        raise MjtrackError("--shuffles and --set seed= both choose the sample pixels: give one")
+    # said in each table's title: "(--set a=1 --set b=2 --shuffles 0,1)"
+    said = [f"--set {s}" for s in args.set]
+    if args.shuffles is not None:
+        said.append("--shuffles " + ",".join(map(str, args.shuffles)))
+    setting = " ({})".format(" ".join(said)) if said else ""
     sizes = args.sizes
     log = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
     args.work.mkdir(parents=True, exist_ok=True)
@@ -463,7 +472,7 @@ def _bench(args) -> int:
     if args.suite in ("procedural", "all"):
         cols, rows = bench.procedural_suite(args.work, sizes, args.profiles.split(","),
                                             args.frames or 300, log=log, seeds=args.seeds,
-                                            options=overrides)  # fmt: skip
+                                            options=overrides, shuffles=args.shuffles)  # fmt: skip
         tables.append(("procedural motions" + setting, cols, rows))
     if args.suite in ("mocap", "all"):
         clips = bench.clips_in(args.clips) if args.clips else bench.default_clips()
@@ -476,7 +485,7 @@ def _bench(args) -> int:
         else:
             cols, rows, ccols, crows = bench.mocap_suite(
                 args.work, clips, sizes, args.frames or 0, log=log, seeds=args.seeds,
-                options=overrides)  # fmt: skip
+                options=overrides, shuffles=args.shuffles)  # fmt: skip
             tables.append(("motion capture clips, full profile" + setting, cols, rows))
             tables.append(("the paper's comparisons (clean, full profile)" + setting, ccols,
                            crows))  # fmt: skip

@@ -237,6 +237,49 @@ def test_bench_set_overrides_a_setting_in_every_run(tmp_path, capsys, monkeypatc
     assert "Traceback" not in err and len(seen) == 4
 
 
+def test_bench_over_several_shuffles_tracks_each_sequence_once_per_shuffle(
+    tmp_path, capsys, monkeypatch
+):
+    # --shuffles runs each sequence with each [track] seed, on the same images; a row is the
+    # mean over all its runs, and its last two columns give each run's figures.
+    from mjtrack import bench
+
+    seen = []
+    real = bench.run_sequence
+
+    def recording(seq, **kw):
+        seen.append((seq.folder.name, dict(kw["options"])))
+        return real(seq, **kw)
+
+    monkeypatch.setattr(bench, "run_sequence", recording)
+    status, out, _ = run_cli(
+        capsys, "bench", "--suite", "procedural", "--sizes", "96x72", "--profiles", "walk",
+        "--frames", "4", "--work", tmp_path / "work", "--seeds", "0,1", "--shuffles", "3,4",
+        "--set", "iterations=3", "-q",
+    )  # fmt: skip
+    assert status == 0
+    assert seen[:4] == [
+        ("walk_96x72_4", {"iterations": 3, "seed": 3}),
+        ("walk_96x72_4", {"iterations": 3, "seed": 4}),
+        ("walk_96x72_4_seed1", {"iterations": 3, "seed": 3}),
+        ("walk_96x72_4_seed1", {"iterations": 3, "seed": 4}),
+    ]
+    assert len(seen) == 16  # the four motions
+    assert "### procedural motions (--set iterations=3 --shuffles 3,4)" in out
+    assert "MPJPE per seed, per shuffle (mm) | past 10 deg per seed, per shuffle" in out
+    rows = [line for line in out.splitlines() if line.startswith("| ") and "96x72" in line]
+    for r in rows:
+        cells = [c.strip() for c in r.split("|")[1:-1]]
+        runs = [[float(v) for v in seed.split(",")] for seed in cells[-2].split("/")]
+        past = [[int(v) for v in seed.split(",")] for seed in cells[-1].split("/")]
+        assert [len(seed) for seed in runs] == [2, 2] and [len(seed) for seed in past] == [2, 2]
+        assert float(cells[6]) == pytest.approx(np.mean(runs), abs=0.051)
+    # Both choose the sample pixels: an error, before anything runs.
+    status, _, err = run_cli(capsys, "bench", "--shuffles", "0,1", "--set", "seed=2")
+    assert status == 2 and "--shuffles" in err and "Traceback" not in err
+    assert len(seen) == 16
+
+
 def test_bench_set_lies_under_each_comparisons_own_settings(tmp_path, monkeypatch, synth_seq):
     # The paper's comparisons keep their variant (no prediction, ...) on top of --set.
     from mjtrack import bench
@@ -249,7 +292,7 @@ def test_bench_set_lies_under_each_comparisons_own_settings(tmp_path, monkeypatc
         calls.append(kw)
         return {"joint": 1.0, "mpjpe": 1.0, "depth": 1.0, "root": 1.0, "past": 0, "fps": 1.0, "fps_all": 1.0,
                 "wall": 0.0,
-                "params": 27, "frames": 4, "stages": [0.0] * 4, "mpjpe_seeds": [1.0]}  # fmt: skip
+                "params": 27, "frames": 4, "stages": [0.0] * 4, "mpjpe_seeds": [[1.0]]}  # fmt: skip
 
     monkeypatch.setattr(bench, "measure_seeds", measured)
     bench.mocap_suite(tmp_path, [(tmp_path / "clip.bvh", None)], [(96, 72)], 0, log=lambda m: None,
