@@ -51,8 +51,9 @@ WEAK_JOINTS = ("_abduct", "_twist", "_bend", "root_pitch", "root_roll", "_ankle"
 #: a squat or a jump's crouch leans at the pelvis as well as at the waist, and there the
 #: floor prior holds the feet, so the legs hold the pelvis. (Held, the lean went into the
 #: waist and the hips: the CMU jump's pelvis, 31 degrees forward in the crouch, was tracked
-#: 9-11 degrees short. Let go throughout, a walker's pitch could run away: the procedural
-#: stairs lost the body twice in 16 runs, the pitch going to 160 degrees.)
+#: 9-11 degrees short. Let go throughout, a walker's pitch could run away: with `full` at
+#: 320x240 and ``seed = 1``, two of the procedural stairs' four sequences lost the body, the
+#: pitch going to 160 degrees.)
 FREE_IN_PLACE = ("root_pitch",)
 #: Joints (by name ending) that swing to and fro about as sines in walking and running, the two
 #: sides half a period apart: before the period shows, the hidden far one mirrors the near one
