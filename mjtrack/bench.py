@@ -102,9 +102,9 @@ def measure_seeds(seq_dirs: list[Path], params: str, *, shuffles=None, options=N
     the figures over all the runs (fps and the stages' times too), with each seed's MPJPE and
     frames past 10 degrees as ``mpjpe_seeds`` and ``past_seeds`` (per seed, a list over the
     shuffles)."""
-    runs = [None] if shuffles is None else [{"seed": s} for s in shuffles]
-    per_seed = [[measure(d, params, options={**(options or {}), **(r or {})}, **kw)
-                 for r in runs] for d in seq_dirs]  # fmt: skip
+    runs = [{}] if shuffles is None else [{"seed": s} for s in shuffles]
+    per_seed = [[measure(d, params, options={**(options or {}), **r}, **kw) for r in runs]
+                for d in seq_dirs]  # fmt: skip
     ms = [m for seed in per_seed for m in seed]
     out = {
         k: float(np.mean([m[k] for m in ms]))

@@ -212,24 +212,30 @@ def test_bench_over_several_seeds_gives_their_means(tmp_path, capsys):
     assert (tmp_path / "work" / "walk_96x72_4_seed1").is_dir()
 
 
-def test_bench_set_overrides_a_setting_in_every_run(tmp_path, capsys, monkeypatch):
-    # --set reaches every run of the suite, and each table's title says so.
+def _bench_runs(monkeypatch) -> list:
+    """The (sequence folder's name, options) of each run the bench makes from now on."""
     from mjtrack import bench
 
     seen = []
     real = bench.run_sequence
 
     def recording(seq, **kw):
-        seen.append(dict(kw["options"]))
+        seen.append((seq.folder.name, dict(kw["options"])))
         return real(seq, **kw)
 
     monkeypatch.setattr(bench, "run_sequence", recording)
+    return seen
+
+
+def test_bench_set_overrides_a_setting_in_every_run(tmp_path, capsys, monkeypatch):
+    # --set reaches every run of the suite, and each table's title says so.
+    seen = _bench_runs(monkeypatch)
     status, out, _ = run_cli(
         capsys, "bench", "--suite", "procedural", "--sizes", "96x72", "--profiles", "walk",
         "--frames", "4", "--work", tmp_path / "work", "--set", "iterations=3", "-q",
     )  # fmt: skip
     assert status == 0
-    assert seen == [{"iterations": 3}] * 4  # the four motions
+    assert [options for _, options in seen] == [{"iterations": 3}] * 4  # the four motions
     assert "### procedural motions (--set iterations=3)" in out
     # An unknown key is an error naming the valid ones, before anything runs.
     status, _, err = run_cli(capsys, "bench", "--suite", "procedural", "--set", "iteratoins=3")
@@ -242,16 +248,7 @@ def test_bench_over_several_shuffles_tracks_each_sequence_once_per_shuffle(
 ):
     # --shuffles runs each sequence with each [track] seed, on the same images; a row is the
     # mean over all its runs, and its last two columns give each run's figures.
-    from mjtrack import bench
-
-    seen = []
-    real = bench.run_sequence
-
-    def recording(seq, **kw):
-        seen.append((seq.folder.name, dict(kw["options"])))
-        return real(seq, **kw)
-
-    monkeypatch.setattr(bench, "run_sequence", recording)
+    seen = _bench_runs(monkeypatch)
     status, out, _ = run_cli(
         capsys, "bench", "--suite", "procedural", "--sizes", "96x72", "--profiles", "walk",
         "--frames", "4", "--work", tmp_path / "work", "--seeds", "0,1", "--shuffles", "3,4",
