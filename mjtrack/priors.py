@@ -81,6 +81,13 @@ LEG_JOINTS = ("_hip_flex", "_hip_abduct", "_hip_twist", "_knee", "_ankle")
 #: - near(0)): a side view hardly sees them, so the near side's values are mostly its prior's,
 #: and real people hold them unequally (one foot turned out, one arm held away).
 MIRROR_OFFSET = ("_twist", "_abduct", "_bend")
+#: In a second pass, near(P/2) of that offset is the first pass's until the second has tracked
+#: this many frames past P/2, and its own from then on: the first pass tracked the near side
+#: with the far one mirrored anti-phase or not at all, the second with it mirrored from the
+#: start, and the near side is the better for it (on the CMU walk at 640x480 the near
+#: shoulder's abduction at P/2 was 24 degrees in the first pass, 5 in the second, 2-4 in
+#: truth: an offset 20 degrees off, and the far arm held at its abduction limit).
+OWN_OFFSET = 2
 #: Joints (by name ending) whose mirror keeps the start pose's difference between the sides
 #: only where it passes UNEQUAL_MIN (rad): elbows held unequally (the CMU run's left elbow
 #: holds 20 degrees more bent than its right). The difference is taken against the near
@@ -303,8 +310,10 @@ class PosePriors:
                 else:  # (in a second pass) the first pass's, half a period after it
                     target = float(shifted(gait[1][:, near_qadr], len(history) + period / 2))
                 if mode == "half-period" and i in self._offset_pairs | self._unequal_pairs:
-                    # plus far(0) - near(P/2): the start pose's asymmetry (see MIRROR_OFFSET)
-                    near = gait[1] if gait is not None else history
+                    # plus far(0) - near(P/2): the start pose's asymmetry (see MIRROR_OFFSET),
+                    # near(P/2) from this pass once it has tracked past P/2 (see OWN_OFFSET)
+                    own = gait is None or len(history) > period / 2 + OWN_OFFSET
+                    near = history if own else gait[1]
                     if len(near) > period / 2:
                         near = np.asarray(near[: math.ceil(period / 2) + 2])
                         target += self._offset(

@@ -217,6 +217,41 @@ def test_a_walkers_far_elbow_keeps_the_start_poses_asymmetry_only_where_it_is_la
     assert target == pytest.approx(near + (held if kept else 0.0), abs=0.01)
 
 
+@pytest.mark.parametrize(("tracked", "offset"), [(10, -0.2), (25, 0.2)])
+def test_a_second_pass_takes_the_start_poses_asymmetry_from_its_own_near_side(
+    body_model, tracked, offset
+):
+    # A second pass, its walker's period (30 frames) known from a first pass of 45 whose near
+    # shoulder's abduction strayed from 0.1 to 0.5 about half a period in (frames 12-18). The
+    # far shoulder (held at 0.3) mirrors near(t+1 - P/2) + far(0) - near(P/2). Until the
+    # second pass has tracked past P/2, near(P/2) is the first pass's (0.5: an offset of
+    # -0.2); from then on it is its own (0.1: +0.2, the sides' true difference).
+    priors, x = _full_priors(body_model)
+    period = 30.0
+
+    def pose(f, near_abduct):
+        phase = 2 * np.pi * f / period
+        q = body_model.qpos_from_named({
+            "root_z": 0.9, "right_hip_flex": 0.4 * np.sin(phase),
+            "left_hip_flex": -0.4 * np.sin(phase),
+            "right_shoulder_abduct": near_abduct, "left_shoulder_abduct": 0.3,
+        })  # fmt: skip
+        q[x] = 1.2 * f / 30.0
+        return q
+
+    first = [pose(f, 0.5 if 12 <= f <= 18 else 0.1) for f in range(45)]
+    history = [pose(f, 0.1) for f in range(tracked)]
+    hidden = np.ones(body_model.model.nbody)
+    L, b, _, _, (mode, _) = priors.rows(history, (period, np.array(first)), history[-1], hidden)
+    assert mode == "half-period"
+    far = body_model.dof_names.index("left_shoulder_abduct")
+    # (the mirror's row comes after the pose prior's)
+    target = [t for row, t in zip(L, b, strict=True) if row[far] == 1.0 and row.sum() == 1.0][-1]
+    # near(t+1 - P/2) is 0.1 either way: the first pass's half a period on (frame 25), or the
+    # second pass's own half a period back (frame 10).
+    assert target == pytest.approx(0.1 + offset, abs=1e-6)
+
+
 def test_a_walker_who_changes_pace_is_mirrored_at_the_new_period(body_model):
     # The period is found over the last GAIT_WINDOW seconds: half a minute at 40 frames a
     # stride, then as long at 28; over the whole history the old pace would still count.
