@@ -88,6 +88,13 @@ MIRROR_OFFSET = ("_twist", "_abduct", "_bend")
 #: shoulder's abduction at P/2 was 24 degrees in the first pass, 5 in the second, 2-4 in
 #: truth: an offset 20 degrees off, and the far arm held at its abduction limit).
 OWN_OFFSET = 2
+#: ... and, mirrored half a period on, the difference is kept only where it passes
+#: OFFSET_NOISE (rad): near(P/2) is a tracked value, a degree or so off where the sides are
+#: alike (the procedural walk at seed 2: 0.1 to 1.2 degrees, against a truth of 0), and that
+#: noise, held for the whole run, moved hidden feet off their mirror (the procedural `full`
+#: suite, seeds 0-3 at two row shuffles: 245 -> 190 frames past 10 degrees). A copy (a body
+#: in place) takes both sides from the start pose, and keeps any difference.
+OFFSET_NOISE = math.radians(3.0)
 #: Joints (by name ending) whose mirror keeps the start pose's difference between the sides
 #: only where it passes UNEQUAL_MIN (rad): elbows held unequally (the CMU run's left elbow
 #: holds 20 degrees more bent than its right). The difference is taken against the near
@@ -316,9 +323,8 @@ class PosePriors:
                     near = history if own else gait[1]
                     if len(near) > period / 2:
                         near = np.asarray(near[: math.ceil(period / 2) + 2])
-                        target += self._offset(
-                            i, far0 - float(shifted(near[:, near_qadr], period / 2))
-                        )
+                        difference = far0 - float(shifted(near[:, near_qadr], period / 2))
+                        target += self._offset(i, difference, noise=OFFSET_NOISE)
                 L_extra.append(row)
                 b.append(target)
                 c.append((o.symmetry / o.symmetry_sigma) ** 2 * hidden[body] ** 2)
@@ -349,11 +355,12 @@ class PosePriors:
             self._lookahead = (gait, agree)
         return self._lookahead[1]
 
-    def _offset(self, pair: int, difference: float) -> float:
+    def _offset(self, pair: int, difference: float, *, noise: float = 0.0) -> float:
         """The part of the start pose's ``difference`` (rad) between the sides that pair
-        ``pair``'s mirror keeps (see MIRROR_OFFSET and HELD_UNEQUALLY)."""
+        ``pair``'s mirror keeps (see MIRROR_OFFSET, OFFSET_NOISE and HELD_UNEQUALLY); a
+        MIRROR_OFFSET pair's only where it passes ``noise`` (rad)."""
         if pair in self._offset_pairs:
-            return difference
+            return difference if abs(difference) >= noise else 0.0
         if pair in self._unequal_pairs and abs(difference) >= UNEQUAL_MIN:
             return difference
         return 0.0

@@ -154,12 +154,17 @@ def test_a_gait_period_once_known_is_kept_where_the_history_does_not_show_it(bod
     assert priors.mirror_mode(history, None)[0] == ("anti-phase" if frames <= 60 else "off")
 
 
-def test_a_walkers_far_twist_mirrors_the_near_one_with_the_start_poses_asymmetry(body_model):
+@pytest.mark.parametrize(("held", "kept"), [(0.3, 0.4), (-0.07, 0.0)])
+def test_a_walkers_far_twist_mirrors_the_near_one_with_the_start_poses_asymmetry(
+    body_model, held, kept
+):
     # Once the period shows: far(t+1) = near(t+1 - P/2) for the flexion; the twist, which a
-    # side view hardly sees, keeps the start's difference between the sides as well.
+    # side view hardly sees, keeps the start's difference between the sides as well, where
+    # it passes OFFSET_NOISE (3 degrees): 1.7 degrees is taken for the near side's tracking
+    # noise half a period on.
     period = 30
     L, b = _walker_rows(body_model, period, lambda phase: {
-        "right_hip_twist": 0.1 * np.cos(phase), "left_hip_twist": 0.3,
+        "right_hip_twist": 0.1 * np.cos(phase), "left_hip_twist": held,
     })  # fmt: skip
     dof = {n: i for i, n in enumerate(body_model.dof_names)}
     # (the mirror's rows come after the pose prior's, so they are the ones kept)
@@ -167,8 +172,8 @@ def test_a_walkers_far_twist_mirrors_the_near_one_with_the_start_poses_asymmetry
               if n.startswith("left_hip") and row[dof[n]] == 1.0}  # fmt: skip
     half = 2 * np.pi * (70 - period / 2) / period  # the near side's phase at t+1 - P/2
     assert target["left_hip_flex"] == pytest.approx(0.4 * np.sin(half), abs=0.01)
-    # left(0) - right(P/2) = 0.3 - 0.1 cos(pi) = 0.4
-    assert target["left_hip_twist"] == pytest.approx(0.1 * np.cos(half) + 0.4, abs=0.01)
+    # left(0) - right(P/2) = held - 0.1 cos(pi): 0.4, or 0.03
+    assert target["left_hip_twist"] == pytest.approx(0.1 * np.cos(half) + kept, abs=0.01)
 
 
 def test_a_body_in_place_copies_its_near_side_with_the_start_poses_asymmetry(body_model):
@@ -176,8 +181,10 @@ def test_a_body_in_place_copies_its_near_side_with_the_start_poses_asymmetry(bod
     # twist and abduction, which a side view hardly sees, keep the start frame's difference
     # (a squatter's arms held out, one turned in), rather than meet halfway.
     priors, _ = _full_priors(body_model)
+    # The difference is the start pose's alone, so a small one is kept too (the hips' 0.03).
     start = {"root_z": 0.9, "left_shoulder_twist": -1.0, "left_shoulder_abduct": 0.3,
-             "right_shoulder_twist": 0.0, "right_shoulder_abduct": 0.05}  # fmt: skip
+             "right_shoulder_twist": 0.0, "right_shoulder_abduct": 0.05,
+             "left_hip_abduct": 0.03}  # fmt: skip
     history = []
     for f in range(40):
         q = body_model.qpos_from_named({**start, "right_knee": 0.03 * f, "left_knee": 0.02 * f})
@@ -196,6 +203,7 @@ def test_a_body_in_place_copies_its_near_side_with_the_start_poses_asymmetry(bod
     assert mirror["left_knee"] == ("right_knee", 0.0)
     assert mirror["left_shoulder_twist"] == ("right_shoulder_twist", pytest.approx(-1.0))
     assert mirror["left_shoulder_abduct"] == ("right_shoulder_abduct", pytest.approx(0.25))
+    assert mirror["left_hip_abduct"] == ("right_hip_abduct", pytest.approx(0.03))
 
 
 @pytest.mark.parametrize(("held", "kept"), [(0.35, True), (0.09, False)])
