@@ -90,10 +90,10 @@ MIRROR_OFFSET = ("_twist", "_abduct", "_bend")
 OWN_OFFSET = 2
 #: ... and, mirrored half a period on, the difference is kept only where it passes
 #: OFFSET_NOISE (rad): near(P/2) is a tracked value, a degree or so off where the sides are
-#: alike (the procedural walk at seed 2: 0.1 to 1.2 degrees, against a truth of 0), and that
-#: noise, held for the whole run, moved hidden feet off their mirror (the procedural `full`
-#: suite, seeds 0-3 at two row shuffles: 245 -> 190 frames past 10 degrees). A copy (a body
-#: in place) takes both sides from the start pose, and keeps any difference.
+#: alike (the procedural walk at seed 2: 0.1 to 1.2 degrees, against a truth of 0), and is
+#: held for the whole run (dropping it: the procedural `full` suite, seeds 0-3 at two row
+#: shuffles, 245 -> 190 frames past 10 degrees; the mocap bench the same). A copy (a body in
+#: place) takes both sides from the start pose, and keeps any difference.
 OFFSET_NOISE = math.radians(3.0)
 #: Joints (by name ending) whose mirror keeps the start pose's difference between the sides
 #: only where it passes UNEQUAL_MIN (rad): elbows held unequally (the CMU run's left elbow
