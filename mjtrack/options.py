@@ -174,11 +174,15 @@ class TrackOptions:
         ``FLOOR_SIGMA`` (1 cm) that a foot sinks deeper than ``FLOOR_SLACK`` (1 cm); 0 for
         none. The floor is the plane z = 0, where ``mjtrack synth`` and ``mjtrack init`` put
         it, or the start pose's lowest foot point where that is lower. Feet planted for long
-        hold the body's height and depth, which a side view sees poorly. (For a walker or a
-        runner tracked from brightness alone it did not help: the image places its feet,
-        and where the legs are mistaken, the floor makes them mistaken differently. With
-        the silhouette rows holding the legs, a foot through the floor is the whole body
-        slipping along the camera's rays, and the floor holds it.)
+        hold the body's height and depth, which a side view sees poorly. With the silhouette
+        rows holding the legs, a foot through the floor is the whole body slipping along the
+        camera's rays, and the floor holds it. A walker or a runner tracked from brightness
+        alone has the far foot held, where the far leg is estimated: it shows past the near
+        leg, whose motion its pixels mix with, and the image turned the procedural walk's
+        far ankle 20 degrees toe-down through the floor at heel strike (seed 2, 320x240).
+        Its near foot is not: the image places it, and where the legs are mistaken, the
+        floor makes them mistaken differently (with both feet held, the procedural corner at
+        640x480 went from 0 to 21 frames past 10 degrees).
     hold_hidden : bool
         A part more than half hidden has its predicted velocity damped toward zero (fully when
         it is wholly hidden): what the camera does not see keeps its pose.

@@ -205,6 +205,13 @@ class Tracker(LimbSearch, PersonRows):
         ]
         self._stack_cache: dict = {}
         self._feet = [i for i, n in enumerate(model.site_names) if n.endswith(("_heel", "_toe"))]
+        # The far foot's sites, where its ankle is estimated (a walker's floor: _floor_rows).
+        far = next(s for s in SIDES if s != params.side)
+        self._far_feet = (
+            [i for i in self._feet if model.site_names[i].startswith(f"{far}_")]
+            if f"{far}_ankle" in params.names
+            else []
+        )
         # The sites as samples (kind 4: keypoint rows), and the sites of each limb below its
         # shoulder or hip on the left and the right, paired (the keypoint rows' left-right
         # test; in a side view a shoulder's or a hip's place in the image says more of the
@@ -449,19 +456,21 @@ class Tracker(LimbSearch, PersonRows):
         """The feet's heights above the floor's lowest allowed level (f,), m, and their
         Jacobians (f, k) in frame t; none without feet or a floor prior.
 
-        The prior holds a body that stays in place, and any body where the person's pixels
-        are known (silhouette rows): these tie the legs to the person, so feet through the
-        floor are the whole body slipping along the camera's rays (the shared real run sank
-        19 cm, 33 cm farther away). The floor is the plane z = 0 (where ``mjtrack synth``
-        and ``mjtrack init`` put it), or the start pose's lowest foot point where that is
-        lower (a hand-written settings file with its floor elsewhere), less FLOOR_SLACK.
+        The prior holds both feet of a body that stays in place, and of any body where the
+        person's pixels are known (silhouette rows): these tie the legs to the person, so
+        feet through the floor are the whole body slipping along the camera's rays (the
+        shared real run sank 19 cm, 33 cm farther away). A walker tracked from brightness
+        alone has it on the far foot only, where the far leg is estimated (see
+        TrackOptions.floor).
+        The floor is the plane z = 0 (where ``mjtrack synth`` and ``mjtrack init`` put it),
+        or the start pose's lowest foot point where that is lower (a hand-written settings
+        file with its floor elsewhere), less FLOOR_SLACK.
         """
-        if (
-            self.options.floor <= 0
-            or not self._feet
-            or not self._history  # (the start pose, first in the history, places the floor)
-            or not (self._silhouettes or self.priors.stays_in_place(self._history))
-        ):
+        if self.options.floor <= 0 or not self._history:
+            return np.zeros(0), None  # (the start pose, first in the history, places the floor)
+        whole = self._silhouettes or self.priors.stays_in_place(self._history)
+        feet = self._feet if whole else self._far_feet
+        if not feet:
             return np.zeros(0), None
         m = self.model.model
         if self._floor_z is None:
@@ -469,10 +478,10 @@ class Tracker(LimbSearch, PersonRows):
             self._floor_z = min(0.0, float(d0.site_xpos[self._feet, 2].min())) - FLOOR_SLACK
         jac = np.empty((3, m.nv))
         rows = []
-        for i in self._feet:
+        for i in feet:
             mujoco.mj_jacSite(m, d, jac, None, i)
             rows.append(jac[2] @ basis)
-        return d.site_xpos[self._feet, 2] - self._floor_z, np.array(rows)
+        return d.site_xpos[feet, 2] - self._floor_z, np.array(rows)
 
     def _limb_radius(self) -> float:
         """Median capsule radius of the tracked bodies' geoms, m (for the smoothing scale)."""

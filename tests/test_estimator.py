@@ -824,16 +824,21 @@ def test_the_floor_prior_is_one_sided_and_its_gradient_is_exact():
     assert e == 0 and not g.any() and not H.any()
 
 
-@pytest.mark.parametrize("speed, masks, on", [(0.0, False, True), (1.2, False, False),
-                                              (1.2, True, True)])  # fmt: skip
-def test_the_floor_holds_a_body_in_place_and_a_walker_with_silhouettes(body_model, speed,
-                                                                        masks, on):  # fmt: skip
-    """The feet's heights above the floor (z = 0, less the 1 cm slack) and their Jacobians,
-    for a body that stays in place; none for one that walks (m/s), unless the person's
-    pixels are known (silhouette rows)."""
+@pytest.mark.parametrize("speed, masks, profile, held", [
+    (0.0, False, "full", ("left", "right")),
+    (1.2, False, "full", ("left",)),
+    (1.2, False, "side", ()),
+    (1.2, True, "full", ("left", "right")),
+])  # fmt: skip
+def test_the_floor_holds_the_feet_a_walker_its_far_foot(body_model, speed, masks, profile, held):
+    """The feet's heights above the floor (z = 0, less the 1 cm slack) and their Jacobians:
+    both feet of a body that stays in place, or of any body whose pixels are known
+    (silhouette rows); a walker (m/s) tracked from brightness alone has only its far foot
+    held (the left, with the right side nearest the camera), and none where the far leg is
+    not estimated."""
     from mjtrack.tracker import FLOOR_SLACK
 
-    pset = resolve(body_model, "full")
+    pset = resolve(body_model, profile, side="right")
     person = (lambda frame: np.ones((240, 320), bool)) if masks else None
     tracker = Tracker(body_model, pset, fps=30, masks=person,
                       options=TrackOptions(silhouette=1.0))  # fmt: skip
@@ -845,13 +850,15 @@ def test_the_floor_holds_a_body_in_place_and_a_walker_with_silhouettes(body_mode
         tracker._history.append(qt)
     d = body_model.kinematics(qt)
     h, J = tracker._floor_rows(d, pset.basis(body_model, qt))
-    assert len(h) == (4 if on else 0)
-    if on:
-        feet = [body_model.site_names.index(f"{s}_{p}") for s in ("left", "right")
-                for p in ("heel", "toe")]  # fmt: skip
+    feet = [body_model.site_names.index(f"{s}_{p}") for s in held for p in ("heel", "toe")]
+    assert len(h) == len(feet)
+    if feet:
         np.testing.assert_allclose(sorted(h), sorted(d.site_xpos[feet, 2] + FLOOR_SLACK))
         z = pset.names.index("root_z")
         np.testing.assert_allclose(J[:, z], 1.0, atol=1e-9)  # raising the root raises the feet
+    if "left" in held and "right" not in held:
+        ankle = pset.names.index("left_ankle")
+        assert np.abs(J[:, ankle]).max() > 0.01  # the far foot's own ankle turns it
 
 
 def test_a_start_pose_below_z_0_lowers_the_floor(body_model):
