@@ -62,6 +62,10 @@ SIGMA_ROT = 0.05
 #: (min 0.708 rather than 0.685) but the run at 0.758 (min 0.678) rather than 0.771 (0.711);
 #: a real clip's frames take their time in the silhouette refinement, not in the iterations.
 COARSE_TOLERANCE = 0.001
+#: The root pitch's pose-prior sigma that init writes for real video (TrackOptions.pitch_sigma,
+#: rad): the silhouette rows hold the trunk, and the shared walk, held at the default, bent
+#: at the pelvis in its turn (min IoU 0.707 -> 0.587, frame 101).
+PITCH_SIGMA = 0.3
 
 #: Weight of the keypoint rows that init writes where MediaPipe's keypoints are used
 #: (TrackOptions.keypoints). At the default 0.3 the shared run's near arm, overlapped by the
@@ -213,7 +217,7 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
         "track": {"params": "full", "start": int(frame), "direction": "both", "silhouette": 1.0,
                   "refine": REFINE, "heading": HEADING, "anchor_squeeze": ANCHOR_SQUEEZE,
                   "find_limbs": FIND_LIMBS, "ranges": RANGES, "sigma_rot": SIGMA_ROT,
-                  "coarse_tolerance": COARSE_TOLERANCE,
+                  "coarse_tolerance": COARSE_TOLERANCE, "pitch_sigma": PITCH_SIGMA,
                   **({"keypoints": KEYPOINTS} if keypoints == "mediapipe" else {}),
                   "work_size": work_size(W, H, bottom - top)},
         "pose": {k: round(v, 3) for k, v in model.named(q, degrees=True).items()},

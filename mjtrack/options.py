@@ -113,13 +113,21 @@ class TrackOptions:
         2nd at 640x480).
     cond_warn : float
         Warn when the condition number passes this.
-    pose_prior, pose_sigma, ankle_sigma : float
+    pose_prior, pose_sigma, ankle_sigma, pitch_sigma : float
         A prior toward the start (or neutral) pose on the rotations a side view sees least
         (abduction, twist, lateral bend, root pitch and roll, and the ankles; the root's
         pitch not while the body stays in place, see ``priors.FREE_IN_PLACE``): lambda in grey
         levels and sigma in rad (ankle_sigma for the ankles: loose, since the foot shows
         enough to be seen where it moves: the procedural stairs' near ankle, which swings from
-        -27 to 25 degrees, was held 20 degrees off the truth at 0.6 rad).
+        -27 to 25 degrees, was held 20 degrees off the truth at 0.6 rad; pitch_sigma for the
+        root's pitch: tight, since a walker's pelvis tilts a few degrees and its few pixels
+        hardly show it, while the waist and the hips can bend to undo it. At 0.3 the
+        procedural stairs at 320x240, seed 3, pitched the pelvis 30-67 degrees forward with
+        the chest bent back and lost the body from frame 245 (53.4 mm); at 0.1 it gives 9.7.
+        Over the procedural suite, ``full``, seeds 0-3 at two row shuffles, 0.3 / 0.15 / 0.1
+        give 51.5 / 47.5 / 47.1 mm summed over rows and 230 / 187 / 157 frames past 10
+        degrees; the mocap bench 675.4 / 681.9 / 684.8 mm and 1008.5 / 999 / 993.5 frames.
+        ``mjtrack init`` writes 0.3 for real video, see ``init.PITCH_SIGMA``).
     pose_centre : str
         Where that prior pulls: "start" (the start frame's values: what the camera does not
         see keeps its aligned pose; real motion holds a twisted hip or an abducted arm) or
@@ -292,6 +300,7 @@ class TrackOptions:
     pose_centre: str = "start"
     twist_heading: bool = True
     ankle_sigma: float = 3.0
+    pitch_sigma: float = 0.1
     symmetry: float = 2.0
     mirror: str = "auto"
     hold_hidden: bool = False

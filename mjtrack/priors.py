@@ -166,13 +166,16 @@ class PosePriors:
                 self._dof_qadr[m.jnt_dofadr[j]] = m.jnt_qposadr[j]
         self._qadr_dof = {int(a): dof for dof, a in enumerate(self._dof_qadr) if a >= 0}
         # (dof, sigma) of the weakly seen rotations; an ankle gets the looser ankle_sigma
-        # because feet hold a bent ankle for long (sitting, squatting).
+        # because feet hold a bent ankle for long (sitting, squatting), the root's pitch its
+        # own pitch_sigma.
         o = options
+        sigmas = {"_ankle": o.ankle_sigma, "root_pitch": o.pitch_sigma}
         self._weak = [
-            (int(m.jnt_dofadr[j]), o.ankle_sigma if name.endswith("_ankle") else o.pose_sigma)
+            (int(m.jnt_dofadr[j]),
+             next((s for end, s in sigmas.items() if name.endswith(end)), o.pose_sigma))
             for j, name in enumerate(model.joint_names)
             if m.jnt_type[j] == HINGE and name.endswith(WEAK_JOINTS)
-        ]
+        ]  # fmt: skip
         self._free_in_place = {
             int(m.jnt_dofadr[model.joint_id(n)]) for n in FREE_IN_PLACE if n in model.joint_names
         }

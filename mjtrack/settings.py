@@ -139,6 +139,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "pose_centre": _choice("zero", "start"),
         "twist_heading": _boolean,
         "ankle_sigma": _number(0, 10, lo_open=True),
+        "pitch_sigma": _number(0, 10, lo_open=True),
         "symmetry": _number(0, 1e6),
         "hold_hidden": _boolean,
         "rewind": _boolean,

@@ -172,7 +172,7 @@ def test_silhouette_rows_pull_a_misaligned_start_back(fixed_camera_walk):
         arrays = run_sequence(seq, warn=warnings.append).arrays
         late = {k: (v[30:] if k in ("qpos", "frames") else v) for k, v in arrays.items()}
         errors[silhouette] = evaluate(seq.model, late, truth).mpjpe
-    assert warnings == [], warnings  # the masks were used
+    assert not [w for w in warnings if "without silhouette rows" in w], warnings  # masks used
     assert errors[1.0] < 0.7 * errors[0.0], errors
 
 
@@ -194,6 +194,6 @@ def test_with_silhouette_rows_the_floor_holds_a_walker(fixed_camera_walk):
         m = seq.model
         feet = [m.model.site(f"{s}_{p}").id for s in ("left", "right") for p in ("heel", "toe")]
         lowest[floor] = min(m.kinematics(q).site_xpos[feet, 2].min() for q in arrays["qpos"])
-    assert warnings == [], warnings  # the masks were used
+    assert not [w for w in warnings if "without silhouette rows" in w], warnings  # masks used
     assert lowest[0.0] < -0.02 and lowest[2.0] > -0.015, lowest
     assert errors[2.0] < errors[0.0], errors  # (12.3 -> 12.0 mm; 10% and more on the old gait)

@@ -204,6 +204,31 @@ def _pitch_rows(priors, body_model, history) -> int:
     return int(np.count_nonzero(L[:, m.jnt_dofadr[body_model.joint_id("root_pitch")]]))
 
 
+@pytest.mark.parametrize("pitch_sigma", [0.1, 0.3])
+def test_the_pitch_prior_has_its_own_sigma(body_model, pitch_sigma):
+    """The root's pitch is held with pitch_sigma, the other weakly seen rotations with
+    pose_sigma and the ankles with ankle_sigma."""
+    opts = TrackOptions(pose_sigma=0.3, ankle_sigma=3.0, pitch_sigma=pitch_sigma)
+    priors = PosePriors(body_model, resolve(body_model, "full"), opts, fps=FPS)
+    walking = _walk(body_model, [0.0] * 20, speed=1.2)
+    L, b, c, _, _ = priors.rows(walking, None, walking[-1], np.zeros(body_model.model.nbody))
+    m = body_model.model
+
+    def weight(name):
+        dof = m.jnt_dofadr[body_model.joint_id(name)]
+        plain = [
+            w for row, w in zip(L, c, strict=True) if row[dof] == 1 and np.count_nonzero(row) == 1
+        ]
+        assert len(plain) == 1, name
+        return plain[0]
+
+    lam = opts.pose_prior
+    assert weight("root_pitch") == pytest.approx((lam / pitch_sigma) ** 2)
+    assert weight("root_roll") == pytest.approx((lam / 0.3) ** 2)
+    assert weight("left_shoulder_abduct") == pytest.approx((lam / 0.3) ** 2)
+    assert weight("right_ankle") == pytest.approx((lam / 3.0) ** 2)
+
+
 def test_the_pitch_prior_lets_go_while_the_body_stays_in_place(body_model):
     """A squat leans at the pelvis: standing, the root's pitch has no prior row; walking, it
     has one (a walker's free pitch could run away), and so it has on the first frames, before
