@@ -10,7 +10,8 @@ Two suites:
   clips: with and without equalised constraints (5.1), with and without prediction (5.2), one
   iteration against iterating (5.3), forward against backward tracking (6.3).
 
-Sequences are synthesised once into a work folder and reused. With several seeds (the person's
+Sequences are synthesised once into a work folder and reused while the code that makes them is
+unchanged (a subfolder named by its digest, :func:`synth_key`). With several seeds (the person's
 and the scene's textures, and the clutter's path, differ by seed), each row gives the mean over
 the seeds' sequences and the last two columns list each seed's MPJPE and frames past 10
 degrees: tracking is deterministic for one sequence, but a small change of input can move it
@@ -24,9 +25,12 @@ CSV.
 from __future__ import annotations
 
 import csv
+import functools
+import hashlib
 import time
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from .evaluate import evaluate
@@ -149,13 +153,35 @@ def markdown(columns, rows) -> str:
     return "\n".join(lines)
 
 
+#: The modules whose code decides what ``mjtrack synth`` writes. A cache of sequences made by
+#: other code is stale: one built in an earlier session gave the procedural suite 46.4 mm and
+#: 190 frames past 10 degrees where the same tracker gives 53.5 and 300 on today's sequences.
+SYNTH_MODULES = ("synth", "motions", "body", "model", "camera", "render", "mocap", "bvh",
+                 "retarget", "io", "result", "settings")  # fmt: skip
+
+
+@functools.cache
+def synth_key() -> str:
+    """A digest (8 hex digits) of SYNTH_MODULES' code and MuJoCo's version, which name the
+    work folder's subfolder of cached sequences."""
+    digest = hashlib.sha256(mujoco.__version__.encode())
+    for name in SYNTH_MODULES:
+        digest.update((Path(__file__).parent / f"{name}.py").read_bytes())
+    return digest.hexdigest()[:8]
+
+
 def _sequence(work: Path, name: str, size: tuple[int, int], frames: int, **kw) -> Path:
+    """The cached sequence of these settings, synthesised first where it is not there yet."""
     if kw.get("seed") == 0:
         del kw["seed"]  # (seed 0's folders keep the names they had before seeds)
     tag = "_".join(
         f"{k}{v}" for k, v in sorted(kw.items()) if k not in ("mocap", "skeleton", "motion")
     )
-    seq = work / f"{name}_{size[0]}x{size[1]}_{frames}{'_' + tag if tag else ''}"
+    seq = (
+        work
+        / f"synth-{synth_key()}"
+        / f"{name}_{size[0]}x{size[1]}_{frames}{'_' + tag if tag else ''}"
+    )
     if not (seq / "truth.npz").exists():
         synthesise(seq, width=size[0], height=size[1], frames=frames, **kw)
     return seq

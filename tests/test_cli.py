@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -207,9 +208,13 @@ def test_bench_over_several_seeds_gives_their_means(tmp_path, capsys):
         # the row's mean is that of the seeds'
         assert float(cells[6]) == pytest.approx(np.mean(per_seed), abs=0.06)
         assert float(cells[6]) == pytest.approx(sum(per_seed) / 2, abs=0.051)
-    # seed 0 keeps the folder it always had; seed 1 is synthesised beside it
-    assert (tmp_path / "work" / "walk_96x72_4").is_dir()
-    assert (tmp_path / "work" / "walk_96x72_4_seed1").is_dir()
+    # seed 0 keeps the folder name it always had; seed 1 is synthesised beside it, in the
+    # subfolder of the synthesising code's digest
+    from mjtrack.bench import synth_key
+
+    cache = tmp_path / "work" / f"synth-{synth_key()}"
+    assert (cache / "walk_96x72_4").is_dir()
+    assert (cache / "walk_96x72_4_seed1").is_dir()
 
 
 def _bench_runs(monkeypatch) -> list:
@@ -318,3 +323,46 @@ def test_a_closed_pipe_ends_quietly(tmp_path, synth_seq):
         proc.stdout.close()
         err = proc.stderr.read()
     assert proc.returncode == 141 and b"Traceback" not in err, err
+
+
+def test_bench_caches_sequences_by_the_code_that_makes_them(tmp_path, monkeypatch):
+    # A sequence is synthesised once per digest of the synthesising code: the same code
+    # reuses it, other code (a changed motion, say) makes its own beside it.
+    from mjtrack import bench
+
+    made = []
+    monkeypatch.setattr(bench, "synthesise", lambda seq, **kw: made.append(seq) or _touch(seq))
+    first = bench._sequence(tmp_path, "walk", (96, 72), 4, motion="walk", seed=0)
+    again = bench._sequence(tmp_path, "walk", (96, 72), 4, motion="walk", seed=0)
+    assert first == again and made == [first]
+    assert first.parent.name == f"synth-{bench.synth_key()}" and first.name == "walk_96x72_4"
+    monkeypatch.setattr(bench, "synth_key", lambda: "0123abcd")
+    other = bench._sequence(tmp_path, "walk", (96, 72), 4, motion="walk", seed=0)
+    assert other == tmp_path / "synth-0123abcd" / "walk_96x72_4" and made == [first, other]
+
+
+def _touch(seq):
+    seq.mkdir(parents=True)
+    (seq / "truth.npz").write_bytes(b"")
+
+
+def test_the_synth_key_changes_with_the_synthesising_code(monkeypatch, tmp_path):
+    from mjtrack import bench
+
+    key = bench.synth_key()
+    assert len(key) == 8 and int(key, 16) >= 0
+    copy = tmp_path / "mjtrack"
+    copy.mkdir()
+    src = Path(bench.__file__).parent
+    for name in bench.SYNTH_MODULES:
+        (copy / f"{name}.py").write_bytes((src / f"{name}.py").read_bytes())
+    monkeypatch.setattr(bench, "__file__", str(copy / "bench.py"))
+    bench.synth_key.cache_clear()
+    try:
+        assert bench.synth_key() == key  # the same code, elsewhere
+        (copy / "motions.py").write_text((src / "motions.py").read_text() + "\n# changed\n")
+        bench.synth_key.cache_clear()
+        assert bench.synth_key() != key
+    finally:
+        monkeypatch.undo()
+        bench.synth_key.cache_clear()
