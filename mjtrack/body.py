@@ -21,6 +21,12 @@ from .errors import MjtrackError
 
 SIDES = ("left", "right")
 
+
+def far_side(near: str) -> str:
+    """The side that is not ``near`` (one of SIDES)."""
+    return next(s for s in SIDES if s != near)
+
+
 #: Fractions of the standing height (Winter 2009, Fig. 4.1) and adult average radii, all x height.
 _DEFAULT_FRACTIONS = {
     "hip_height": 0.530,

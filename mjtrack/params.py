@@ -16,7 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .body import SIDES
+from .body import SIDES, far_side
 from .errors import MjtrackError, unknown_name
 from .model import BodyModel
 
@@ -212,4 +212,4 @@ def resolve(
 
 
 def _other_side(body: str, side: str) -> bool:
-    return any(body.startswith(f"{s}_") for s in SIDES if s != side)
+    return body.startswith(f"{far_side(side)}_")

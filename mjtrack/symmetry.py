@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .body import SIDES
+from .body import far_side
 
 #: gait_period takes the shortest lag whose autocorrelation peak is at least this fraction of
 #: the highest peak's (not the highest: that is as often twice the period).
@@ -68,7 +68,7 @@ def gait_period(series: np.ndarray, *, min_lag: int, max_lag: int, threshold: fl
 
 def joint_pairs(joint_names, near: str) -> list[tuple[str, str]]:
     """(far joint, near joint) pairs of the two sides, e.g. ("left_knee", "right_knee")."""
-    far = next(s for s in SIDES if s != near)
+    far = far_side(near)
     names = set(joint_names)
     return [
         (n, near + n[len(far) :])

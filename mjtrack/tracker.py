@@ -30,7 +30,7 @@ import cv2
 import mujoco
 import numpy as np
 
-from .body import SIDES
+from .body import SIDES, far_side
 from .camera import Camera
 from .clutter import near_moving_background
 from .images import bilinear, smoothed_stack
@@ -206,7 +206,7 @@ class Tracker(LimbSearch, PersonRows):
         self._stack_cache: dict = {}
         self._feet = [i for i, n in enumerate(model.site_names) if n.endswith(("_heel", "_toe"))]
         # The far foot's sites, where its ankle is estimated (a walker's floor: _floor_rows).
-        far = next(s for s in SIDES if s != params.side)
+        far = far_side(params.side)
         self._far_feet = (
             [i for i in self._feet if model.site_names[i].startswith(f"{far}_")]
             if f"{far}_ankle" in params.names
