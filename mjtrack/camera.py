@@ -143,3 +143,12 @@ class Camera:
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, xmat.ravel())
         return self.position.copy(), quat
+
+
+def set_mujoco_camera(m: mujoco.MjModel, data: mujoco.MjData, cam_id: int, camera: Camera) -> None:
+    """Place world camera ``cam_id`` at ``camera``'s pose and field of view, in model and data."""
+    pos, quat = camera.mujoco_pose()
+    m.cam_pos[cam_id] = pos
+    m.cam_quat[cam_id] = quat
+    m.cam_fovy[cam_id] = camera.fovy
+    mujoco.mj_camlight(m, data)  # mj_kinematics does not update cameras

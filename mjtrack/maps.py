@@ -17,7 +17,7 @@ import cv2
 import mujoco
 import numpy as np
 
-from .camera import Camera
+from .camera import Camera, set_mujoco_camera
 from .model import BODY_GROUP, BodyModel
 
 
@@ -372,15 +372,6 @@ def linear_depth(m: mujoco.MjModel, buffer: np.ndarray) -> np.ndarray:
     c = -0.5 * (-(far + near) / (far - near)) - 0.5
     d = -0.5 * (-(2 * far * near) / (far - near))
     return (d / (buffer.astype(np.float64) + c)).astype(np.float32)
-
-
-def set_mujoco_camera(m: mujoco.MjModel, data: mujoco.MjData, cam_id: int, camera: Camera) -> None:
-    """Place world camera ``cam_id`` at ``camera``'s pose and field of view, in model and data."""
-    pos, quat = camera.mujoco_pose()
-    m.cam_pos[cam_id] = pos
-    m.cam_quat[cam_id] = quat
-    m.cam_fovy[cam_id] = camera.fovy
-    mujoco.mj_camlight(m, data)  # mj_kinematics does not update cameras
 
 
 _ROUND = tuple(int(g) for g in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER,

@@ -12,7 +12,7 @@ import os
 import mujoco
 import numpy as np
 
-from .camera import Camera
+from .camera import Camera, set_mujoco_camera
 from .errors import MjtrackError
 
 
@@ -104,8 +104,6 @@ class SceneRenderer:
 
     def render(self, data: mujoco.MjData, camera: Camera) -> np.ndarray:
         """An RGB image (H, W, 3) uint8, top row first, of the scene posed in ``data``."""
-        from .maps import set_mujoco_camera
-
         set_mujoco_camera(self.m, data, self.cam_id, camera)
         mujoco.mjv_updateScene(
             self.m, data, self._option, None, self._cam, mujoco.mjtCatBit.mjCAT_ALL, self._scene

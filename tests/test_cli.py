@@ -366,3 +366,22 @@ def test_the_synth_key_changes_with_the_synthesising_code(monkeypatch, tmp_path)
     finally:
         monkeypatch.undo()
         bench.synth_key.cache_clear()
+
+
+def test_the_synth_key_covers_every_module_synth_imports():
+    import ast
+
+    from mjtrack import bench
+
+    src = Path(bench.__file__).parent
+    seen, todo = set(), ["synth"]
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        tree = ast.parse((src / f"{name}.py").read_text())
+        for node in ast.walk(tree):  # lazy imports inside functions count too
+            if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module:
+                todo.append(node.module)
+    assert seen - {"errors"} <= set(bench.SYNTH_MODULES)  # errors.py holds messages only

@@ -43,7 +43,7 @@ def test_raycast_maps_agree_with_the_one_pass_render(body_model, posed):
 
 def test_one_pass_maps_equal_separate_segmentation_and_depth_renders(body_model, posed):
     """MuJoCo's own Renderer, one pass for segmentation and one for depth, gives the same maps."""
-    from mjtrack.maps import set_mujoco_camera
+    from mjtrack.camera import set_mujoco_camera
 
     d, c = posed
     m = body_model.model
