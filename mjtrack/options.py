@@ -191,6 +191,22 @@ class TrackOptions:
         Its near foot is not: the image places it, and where the legs are mistaken, the
         floor makes them mistaken differently (with both feet held, the procedural corner at
         640x480 went from 0 to 21 frames past 10 degrees).
+    contact : float
+        The prior that holds the lowest of the feet's points (heels and toes) on the floor,
+        two-sided, where both ankles are estimated (``full``) and the person's pixels are not
+        known (tracking from brightness alone): lambda in grey levels per ``CONTACT_SIGMA``
+        (1 cm), faded as that point rises, times exp(-(h / ``CONTACT_FADE``)^2) for h m above
+        the floor, so that a runner's or a jumper's flight lets go; 0 for none. Someone
+        stands on the floor, and a foot there ties the body's height and depth, which a
+        single camera sees least, to the floor where the image shows the foot (the
+        procedural corner at 320x240, seed 3: 21.3 -> 18.5 mm, 26 -> 15 frames past 10
+        degrees; the procedural ``full`` suite at seeds 0-3 and two row shuffles 47.1 -> 46.1
+        mm, 157 -> 143 frames past 10 degrees; the mocap suite 684.8 -> 674.9 mm, both lower
+        at each shuffle). With silhouette rows
+        it is off: there the floor (``floor``) holds both feet already, and real video lost
+        IoU with it (the shared run 0.772 -> 0.765). Without the ankles (the paper's
+        profiles) the lowest point may be a foot whose pose is a guess, and the prior cost
+        the paper's walk and corner their 2-degree bound in the tests.
     hold_hidden : bool
         A part more than half hidden has its predicted velocity damped toward zero (fully when
         it is wholly hidden): what the camera does not see keeps its pose.
@@ -309,6 +325,7 @@ class TrackOptions:
     heading: float = 0.0
     heading_sigma: float = 0.3
     floor: float = 2.0
+    contact: float = 0.5
     symmetry_sigma: float = 0.1
     anchor: float = 0.5
     silhouette: float = 0.0

@@ -142,6 +142,11 @@ class Problem:
     # (None: unbounded, the pose clipped after the step; TrackOptions.ranges).
     vel_lo: np.ndarray | None = None
     vel_hi: np.ndarray | None = None
+    # Contact: c (h + J . vel)^2, h the lowest foot point's height above the floor in frame t
+    # (m), J (k,) its Jacobian, c already faded with h (see Tracker._contact_row).
+    contact_h: float = 0.0
+    contact_J: np.ndarray | None = None
+    contact_c: float = 0.0
 
     @functools.cached_property
     def _pose_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -167,6 +172,12 @@ class Problem:
                 if gradient:
                     H = H + self.floor_c * Jb.T @ Jb
                     g = g + self.floor_c * Jb.T @ h[below]
+        if self.contact_c > 0 and self.contact_J is not None:
+            h = self.contact_h + float(self.contact_J @ vel)  # two-sided: on the floor
+            energy += self.contact_c * h * h
+            if gradient:
+                H = H + self.contact_c * np.outer(self.contact_J, self.contact_J)
+                g = g + self.contact_c * self.contact_J * h
         return (energy, H, g) if gradient else (energy, None, None)
 
 

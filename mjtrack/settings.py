@@ -147,6 +147,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "heading": _number(0, 1e6),
         "heading_sigma": _number(0, 10, lo_open=True),
         "floor": _number(0, 1e6),
+        "contact": _number(0, 1e6),
         "mirror": _choice("auto", "half-period", "copy", "none"),
         "symmetry_sigma": _number(0, 10, lo_open=True),
         "anchor": _number(0, 1e3),

@@ -98,6 +98,12 @@ PUSH_HIDDEN = 0.5
 FLOOR_SLACK = 0.01
 #: ... and then as a prior of this sigma, m (its lambda is TrackOptions.floor).
 FLOOR_SIGMA = 0.01
+#: The contact prior (TrackOptions.contact) holds the lowest foot point on the floor with this
+#: sigma, m, ...
+CONTACT_SIGMA = 0.01
+#: ... its weight times exp(-(h / CONTACT_FADE)^2) for that point h m above the floor: a
+#: runner's or a jumper's flight lets go.
+CONTACT_FADE = 0.02
 #: Name prefixes of the limbs' bodies.
 LIMB_SIDES = ("left_", "right_")
 
@@ -212,6 +218,10 @@ class Tracker(LimbSearch, PersonRows):
             if f"{far}_ankle" in params.names
             else []
         )
+        # Both feet's sites where both ankles are estimated (the contact prior, _contact_row):
+        # the lowest point of a foot whose pose is not estimated is a guess.
+        ankles = {f"{side}_ankle" for side in SIDES}
+        self._contact_feet = self._feet if ankles <= set(params.names) else []
         # The sites as samples (kind 4: keypoint rows), and the sites of each limb below its
         # shoulder or hip on the left and the right, paired (the keypoint rows' left-right
         # test; in a side view a shoulder's or a hip's place in the image says more of the
@@ -462,9 +472,7 @@ class Tracker(LimbSearch, PersonRows):
         shared real run sank 19 cm, 33 cm farther away). A walker tracked from brightness
         alone has it on the far foot only, where the far leg is estimated (see
         TrackOptions.floor).
-        The floor is the plane z = 0 (where ``mjtrack synth`` and ``mjtrack init`` put it),
-        or the start pose's lowest foot point where that is lower (a hand-written settings
-        file with its floor elsewhere), less FLOOR_SLACK.
+        The lowest allowed level is the floor less FLOOR_SLACK (see :meth:`_lowest_level`).
         """
         if self.options.floor <= 0 or not self._history:
             return np.zeros(0), None  # (the start pose, first in the history, places the floor)
@@ -473,15 +481,37 @@ class Tracker(LimbSearch, PersonRows):
         if not feet:
             return np.zeros(0), None
         m = self.model.model
-        if self._floor_z is None:
-            d0 = self.model.kinematics(self._history[0], self._data_w)
-            self._floor_z = min(0.0, float(d0.site_xpos[self._feet, 2].min())) - FLOOR_SLACK
         jac = np.empty((3, m.nv))
         rows = []
         for i in feet:
             mujoco.mj_jacSite(m, d, jac, None, i)
             rows.append(jac[2] @ basis)
-        return d.site_xpos[feet, 2] - self._floor_z, np.array(rows)
+        return d.site_xpos[feet, 2] - self._lowest_level(), np.array(rows)
+
+    def _lowest_level(self) -> float:
+        """The floor's height, m, less FLOOR_SLACK. The floor is the plane z = 0 (where
+        ``mjtrack synth`` and ``mjtrack init`` put it), or the start pose's lowest foot point
+        where that is lower (a hand-written settings file with its floor elsewhere)."""
+        if self._floor_z is None:
+            d0 = self.model.kinematics(self._history[0], self._data_w)
+            self._floor_z = min(0.0, float(d0.site_xpos[self._feet, 2].min())) - FLOOR_SLACK
+        return self._floor_z
+
+    def _contact_row(self, d: mujoco.MjData, basis: np.ndarray):
+        """The contact prior in frame t: the lowest foot point's height above the floor (m),
+        its Jacobian (k,) and its weight, faded with that height (CONTACT_FADE); None where
+        there is none (see TrackOptions.contact), or where an ankle is not estimated."""
+        o = self.options
+        feet = self._contact_feet
+        if o.contact <= 0 or not feet or not self._history or self._silhouettes:
+            return None
+        z = d.site_xpos[feet, 2] - (self._lowest_level() + FLOOR_SLACK)
+        i = int(np.argmin(z))
+        h = float(z[i])
+        jac = np.empty((3, self.model.model.nv))
+        mujoco.mj_jacSite(self.model.model, d, jac, None, feet[i])
+        fade = math.exp(-((max(h, 0.0) / CONTACT_FADE) ** 2))
+        return h, jac[2] @ basis, (o.contact / CONTACT_SIGMA) ** 2 * fade
 
     def _limb_radius(self) -> float:
         """Median capsule radius of the tracked bodies' geoms, m (for the smoothing scale)."""
@@ -1085,6 +1115,7 @@ class Tracker(LimbSearch, PersonRows):
             r = self._initial_translation(d, samples, images, cameras, basis)
         decay = np.where(self.params.angular | o.decay_translation, o.prior_decay, 1.0)
         floor_h, floor_J = self._floor_rows(d, basis)
+        contact = self._contact_row(d, basis) or (0.0, None, 0.0)
         vel_lo = vel_hi = None
         if o.ranges == "bound":  # the velocities that keep the limited joints in range
             vel_lo, vel_hi = np.full(k, -np.inf), np.full(k, np.inf)
@@ -1092,7 +1123,7 @@ class Tracker(LimbSearch, PersonRows):
             vel_hi[self._limited] = self._limited_hi - q_t[self._limited_adr]
         return Problem(q_t, basis, r, decay * r, levels, cameras[1], (o.lam / self.sigma) ** 2,
                        L, b, c, q_dof, floor_h, floor_J,
-                       (o.floor / FLOOR_SIGMA) ** 2, vel_lo, vel_hi)  # fmt: skip
+                       (o.floor / FLOOR_SIGMA) ** 2, vel_lo, vel_hi, *contact)  # fmt: skip
 
     def _solve_frame(self, prob: Problem, prediction, hidden, anchored: bool):
         """Stage 4's solve: coarse to fine (proximal links first on the first frame); again

@@ -861,6 +861,71 @@ def test_the_floor_holds_the_feet_a_walker_its_far_foot(body_model, speed, masks
         assert np.abs(J[:, ankle]).max() > 0.01  # the far foot's own ankle turns it
 
 
+def test_the_contact_prior_is_two_sided_and_its_gradient_is_exact():
+    """Energy c (h + J v)^2 of the lowest foot point: it pulls a foot above the floor down and
+    one below it up; its Hessian and half-gradient match finite differences."""
+    from mjtrack.problem import Problem
+
+    rng = np.random.default_rng(1)
+    k = 4
+    J = rng.normal(size=k)
+    p = Problem(np.zeros(1), np.eye(k), np.zeros(k), np.zeros(k), [], None, np.zeros(k),
+                 np.zeros((0, k)), np.zeros(0), np.zeros(0), np.zeros(k),
+                 contact_h=0.01, contact_J=J, contact_c=1e4)  # fmt: skip
+    for h0 in (0.01, -0.01):
+        q = dataclasses.replace(p, contact_h=h0)
+        assert q.prior(np.zeros(k))[0] == pytest.approx(1e4 * 0.01**2)
+        v = rng.normal(size=k) * 0.01
+        e, H, g = q.prior(v)
+        assert e == pytest.approx(1e4 * (h0 + J @ v) ** 2)
+        eps = 1e-7
+        fd = [(q.prior(v + eps * d)[0] - q.prior(v - eps * d)[0]) / (4 * eps) for d in np.eye(k)]
+        np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-9)
+        np.testing.assert_allclose(H, 1e4 * np.outer(J, J))
+        step = -np.linalg.solve(H + 1e-9 * np.eye(k), g)  # the prior alone puts the foot on it
+        assert abs(h0 + J @ (v + step)) < 1e-6
+
+
+@pytest.mark.parametrize("lift, masks, contact, profile, held", [
+    (0.0, False, 0.5, "full", True),
+    (0.05, False, 0.5, "full", "faded"),
+    (0.0, True, 0.5, "full", False),
+    (0.0, False, 0.0, "full", False),
+    (0.0, False, 0.5, "walk", False),
+])  # fmt: skip
+def test_the_contact_prior_holds_the_lowest_foot_point(body_model, lift, masks, contact,
+                                                       profile, held):  # fmt: skip
+    """The lowest heel or toe's height above the floor (z = 0) and its Jacobian; its weight
+    (0.5 / 1 cm)^2 on the floor, faded to almost none 5 cm above it (a flight); none where
+    the person's pixels are known (silhouette rows), with ``contact = 0``, or where the
+    ankles are not estimated (the paper's profiles)."""
+    from mjtrack.tracker import CONTACT_SIGMA
+
+    pset = resolve(body_model, profile, side="right")
+    person = (lambda frame: np.ones((240, 320), bool)) if masks else None
+    tracker = Tracker(body_model, pset, fps=30, masks=person,
+                      options=TrackOptions(silhouette=1.0, contact=contact))  # fmt: skip
+    q = body_model.qpos_from_named({"left_knee": 40, "left_hip_flex": 30}, degrees=True)
+    tracker.begin()
+    tracker._history.append(q.copy())  # the start pose: the right foot flat on the floor,
+    # the left one lifted
+    qt = q.copy()
+    qt[body_model.model.jnt_qposadr[body_model.joint_id("root_z")]] += lift
+    d = body_model.kinematics(qt)
+    row = tracker._contact_row(d, pset.basis(body_model, qt))
+    if not held:
+        assert row is None
+        return
+    h, J, c = row
+    feet = [body_model.site_names.index(f"{s}_{p}") for s in ("left", "right")
+            for p in ("heel", "toe")]  # fmt: skip
+    assert h == pytest.approx(d.site_xpos[feet, 2].min(), abs=1e-9)
+    assert h == pytest.approx(lift, abs=1e-9)  # the right foot's, lifted by ``lift``
+    assert J[pset.names.index("root_z")] == pytest.approx(1.0)  # raising the root raises it
+    full = (0.5 / CONTACT_SIGMA) ** 2
+    assert c == pytest.approx(full) if held is True else c < 0.01 * full
+
+
 def test_a_start_pose_below_z_0_lowers_the_floor(body_model):
     """A hand-written settings file may put the floor elsewhere: the start pose's feet are
     never through it."""

@@ -362,8 +362,9 @@ def _squat_frames(thigh, shin, n=40, depth=60.0):
 
 
 def test_the_floor_holds_a_squatters_feet(body_model, tmp_path):
-    """A side view sees a squatter's height and depth poorly: tracked without the floor prior,
-    the feet sink into the floor; with it (the default), they stay on it."""
+    """A side view sees a squatter's height and depth poorly: tracked without the floor and
+    contact priors, the feet sink into the floor; with either (both are on by default), they
+    stay on it."""
     from mjtrack.run import run_sequence
     from mjtrack.sequence import Sequence
     from mjtrack.synth import synthesise
@@ -374,12 +375,14 @@ def test_the_floor_holds_a_squatters_feet(body_model, tmp_path):
     (tmp_path / "squat.bvh").write_text(bvh_text(_squat_frames(thigh, shin), bvh))
     seq = Sequence(synthesise(tmp_path / "seq", mocap=tmp_path / "squat.bvh", frames=0))
     low = {}
-    for floor in (0.0, 2.0):
-        res = run_sequence(seq, params="full", options={"floor": floor})
-        low[floor] = _lowest_sole(body_model, res.arrays["qpos"]).min()
-    # m: -15 and -8 mm (below -30 mm without the floor under the earlier defaults,
+    for floor, contact in ((0.0, 0.0), (2.0, 0.0), (0.0, 0.5)):
+        res = run_sequence(seq, params="full", options={"floor": floor, "contact": contact})
+        low[floor, contact] = _lowest_sole(body_model, res.arrays["qpos"]).min()
+    # m: -15, -8 and -4 mm (below -30 mm without the floor under the earlier defaults,
     # sigma_rot 0.05 and ankle_sigma 0.6)
-    assert low[0.0] < -0.012 and low[2.0] > -0.012 and low[2.0] > low[0.0] + 0.005, low
+    none, floor, contact = low[0.0, 0.0], low[2.0, 0.0], low[0.0, 0.5]
+    assert none < -0.012 and floor > -0.012 and floor > none + 0.005, low
+    assert contact > -0.012 and contact > none + 0.005, low
 
 
 def test_the_first_frames_search_leaves_a_hidden_forearm_alone(tmp_path):
