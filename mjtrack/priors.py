@@ -22,7 +22,8 @@
   (the paper's Section 6.4): half a gait period earlier when the near side moves periodically
   ("half-period"), at the same time ("copy"); before a walker's period shows, the swinging
   joints' sum of the two sides is held at the start frame's ("anti-phase": two sines half a
-  period apart sum to a constant); weighted by how hidden the far limb is.
+  period apart sum to a constant); weighted by how hidden the far limb is, and once the
+  period is known by at least SEEN_SHARE of that.
 - With ``heading``, the yaw is pulled toward the way the body has gone, forwards or backwards
   (whichever is nearer): people walk and run along their sagittal plane, not across it. For a
   person in profile the image barely tells a profile from a three-quarter view (the shared
@@ -61,6 +62,18 @@ FREE_IN_PLACE = ("root_pitch",)
 SWINGING = ("_hip_flex", "_shoulder_flex", "_elbow")
 #: ... for this long from the start of a run, s.
 ANTI_PHASE_TIME = 2.0
+#: The mirror's weight is its full weight times the square of how hidden the far body is;
+#: once the gait's period is known (half-period), of at least SEEN_SHARE hidden, so that it
+#: holds a far limb in view too (with a sigma of symmetry_sigma / SEEN_SHARE, 19 degrees).
+#: The image places such a limb poorly: it shows past the near one, whose motion its pixels
+#: mix with, or the model shows it where the person's is hidden. Held only where hidden, the
+#: procedural stairs' far ankle (320x240, seed 0) sat at its 30-degree limit, its foot in
+#: view, for 18 frames where the truth is -13 to +5 degrees (1 frame past 10 degrees with
+#: SEEN_SHARE, 20 without). With it, the procedural `full`
+#: suite (seeds 0-3, two row shuffles) 46.1 -> 44.0 mm and 143 -> 70 frames past 10
+#: degrees, lower at each shuffle; the mocap suite 674.9 -> 674.8 mm, 997.5 -> 993.0
+#: frames; real video the same.
+SEEN_SHARE = 0.3
 #: The gait's period is found over the last GAIT_WINDOW seconds of the run, and the mirrored
 #: side reads the near side's recent values from them: a frame's cost does not grow with the
 #: run's length (over a whole 15-minute history, the period alone took 11 ms a frame), and a
@@ -296,7 +309,9 @@ class PosePriors:
             first = history[0]
             recent = np.asarray(history[-round(GAIT_WINDOW * self.fps) :])  # (see GAIT_WINDOW)
             for i, (far_dof, near_qadr, body) in enumerate(self.pairs):
-                if hidden[body] <= 0.05 or (mode == "anti-phase" and i not in self._swinging):
+                # how hidden the far body is; with the period known, SEEN_SHARE at least
+                held = max(float(hidden[body]), SEEN_SHARE if mode == "half-period" else 0.0)
+                if held <= 0.05 or (mode == "anti-phase" and i not in self._swinging):
                     continue
                 row = np.zeros(nv)
                 row[far_dof] = 1.0
@@ -330,7 +345,7 @@ class PosePriors:
                         target += self._offset(i, difference, noise=OFFSET_NOISE)
                 L_extra.append(row)
                 b.append(target)
-                c.append((o.symmetry / o.symmetry_sigma) ** 2 * hidden[body] ** 2)
+                c.append((o.symmetry / o.symmetry_sigma) ** 2 * held**2)
         L = np.zeros((len(rows), nv))
         L[np.arange(len(rows)), rows] = 1.0
         if L_extra:

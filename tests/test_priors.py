@@ -12,14 +12,16 @@ from mjtrack.priors import MOVE_TIME, PATH_NOISE, PATH_TIME, TWIST_SHARE, PosePr
 from mjtrack.symmetry import IN_PLACE_SPEED
 
 FPS = 30.0
-ON = TrackOptions(twist_heading=True)
+ON = TrackOptions(twist_heading=True, symmetry=0.0)  # (no mirror rows: see _twist_rows)
 TWISTS = ("waist_twist", "left_hip_twist", "right_hip_twist")
 BODIES = {"waist_twist": "chest", "left_hip_twist": "left_thigh", "right_hip_twist": "right_thigh"}
 
 
 def _twist_rows(priors, body_model, history):
     """{twist name: (row value at the last pose, target, weight)} of the rows that couple a
-    twist with the root's yaw, and {name: (value, target, weight)} of the plain ones."""
+    twist with the root's yaw, and {name: (value, target, weight)} of the plain ones (with
+    ``symmetry = 0``: a far twist's mirror rows, which hold a far limb in view too once the
+    period is known, would be taken for its plain one)."""
     m = body_model.model
     L, b, c, q_dof, _ = priors.rows(history, None, history[-1], np.zeros(m.nbody))
     yaw = m.jnt_dofadr[body_model.joint_id("root_yaw")]
@@ -86,7 +88,7 @@ def test_a_swinging_pelvis_under_steady_legs_and_chest_meets_the_twist_prior(bod
     the doubt in the path's direction (PATH_NOISE over its length, 1.2 m/s for up to 1 s)."""
     poses = _swinging_walk(body_model)
     world = PosePriors(body_model, resolve(body_model, "full"), ON, fps=FPS)
-    off = TrackOptions(twist_heading=False)
+    off = TrackOptions(twist_heading=False, symmetry=0.0)
     joint = PosePriors(body_model, resolve(body_model, "full"), off, fps=FPS)
     for t in range(2, len(poses)):  # from 2 frames on (MOVE_TIME)
         coupled, plain = _twist_rows(world, body_model, poses[: t + 1])

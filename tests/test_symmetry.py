@@ -16,10 +16,10 @@ def _full_priors(body_model):
     return priors, body_model.model.jnt_qposadr[body_model.joint_id("root_x")]
 
 
-def _walker_rows(body_model, period, joints, frames=70):
-    """The full profile's prior rows (L, b) for a walker at 1.2 m/s whose near hip swings
-    with ``period`` (frames) and whose other joints are ``joints(phase)`` (named values),
-    every far body hidden, after ``frames`` frames: the mirror is half-period by then."""
+def _walker_history(body_model, period, joints, frames=70):
+    """The full profile's priors and ``frames`` poses of a walker at 1.2 m/s whose near hip
+    swings with ``period`` (frames) and whose other joints are ``joints(phase)`` (named
+    values)."""
     priors, x = _full_priors(body_model)
     history = []
     for f in range(frames):
@@ -29,10 +29,46 @@ def _walker_rows(body_model, period, joints, frames=70):
         )
         q[x] = 1.2 * f / 30.0
         history.append(q)
+    return priors, history
+
+
+def _walker_rows(body_model, period, joints, frames=70):
+    """The prior rows (L, b) of that walker, every far body hidden, after ``frames`` frames:
+    the mirror is half-period by then."""
+    priors, history = _walker_history(body_model, period, joints, frames)
     hidden = np.ones(body_model.model.nbody)
     L, b, _, _, (mode, _) = priors.rows(history, None, history[-1], hidden)
     assert mode == "half-period"
     return L, b
+
+
+@pytest.mark.parametrize("frames, mode", [(70, "half-period"), (16, "anti-phase")])
+def test_a_far_limb_in_view_is_mirrored_too_once_the_period_is_known(body_model, frames, mode):
+    """The mirror's weight goes with the square of how hidden the far body is: with every
+    far body in view, once the period is known its rows keep SEEN_SHARE^2 of the full
+    weight; before that (anti-phase), there are none."""
+    from mjtrack.priors import SEEN_SHARE
+
+    priors, history = _walker_history(body_model, 30, lambda phase: {}, frames)
+    far = [n for n in body_model.dof_names if n.startswith("left_")]
+    rows = {}
+    for hidden_far in (1.0, 0.0):
+        hidden = np.ones(body_model.model.nbody)
+        for n in far:
+            hidden[body_model.model.jnt_bodyid[body_model.joint_id(n)]] = hidden_far
+        L, _, c, _, (used, _) = priors.rows(history, None, history[-1], hidden)
+        assert used == mode
+        dof = body_model.dof_names.index("left_hip_flex")  # (no pose prior row of its own)
+        mirror = [i for i, row in enumerate(L) if row[dof] == 1.0]
+        assert len(mirror) <= 1
+        rows[hidden_far] = c[mirror[0]] if mirror else 0.0
+    full = (TrackOptions().symmetry / TrackOptions().symmetry_sigma) ** 2
+    assert rows[1.0] == pytest.approx(full)
+    if mode == "half-period":
+        assert 0 < rows[0.0] < rows[1.0]
+        assert rows[0.0] == pytest.approx(full * SEEN_SHARE**2)
+    else:
+        assert rows[0.0] == 0.0
 
 
 @pytest.mark.parametrize("period", [23.0, 33.3, 47.5])
