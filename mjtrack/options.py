@@ -202,11 +202,11 @@ class TrackOptions:
         procedural corner at 320x240, seed 3: 21.3 -> 18.5 mm, 26 -> 15 frames past 10
         degrees; the procedural ``full`` suite at seeds 0-3 and two row shuffles 47.1 -> 46.1
         mm, 157 -> 143 frames past 10 degrees; the mocap suite 684.8 -> 674.9 mm, both lower
-        at each shuffle). With silhouette rows
-        it is off: there the floor (``floor``) holds both feet already, and real video lost
-        IoU with it (the shared run 0.772 -> 0.765). Without the ankles (the paper's
-        profiles) the lowest point may be a foot whose pose is a guess, and the prior cost
-        the paper's walk and corner their 2-degree bound in the tests.
+        at each shuffle). With silhouette rows it is off: there the floor (``floor``) holds
+        both feet already, and real video lost IoU with it (the shared run 0.772 -> 0.765).
+        Without the ankles (the paper's profiles) the lowest point may be a foot whose pose
+        is a guess, and the prior cost the paper's walk and corner their 2-degree bound in
+        the tests.
     hold_hidden : bool
         A part more than half hidden has its predicted velocity damped toward zero (fully when
         it is wholly hidden): what the camera does not see keeps its pose.

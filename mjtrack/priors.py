@@ -69,10 +69,9 @@ ANTI_PHASE_TIME = 2.0
 #: mix with, or the model shows it where the person's is hidden. Held only where hidden, the
 #: procedural stairs' far ankle (320x240, seed 0) sat at its 30-degree limit, its foot in
 #: view, for 18 frames where the truth is -13 to +5 degrees (1 frame past 10 degrees with
-#: SEEN_SHARE, 20 without). With it, the procedural `full`
-#: suite (seeds 0-3, two row shuffles) 46.1 -> 44.0 mm and 143 -> 70 frames past 10
-#: degrees, lower at each shuffle; the mocap suite 674.9 -> 674.8 mm, 997.5 -> 993.0
-#: frames; real video the same.
+#: SEEN_SHARE, 20 without). With it, the procedural `full` suite (seeds 0-3, two row
+#: shuffles) 46.1 -> 44.0 mm and 143 -> 70 frames past 10 degrees, lower at each shuffle;
+#: the mocap suite 674.9 -> 674.8 mm, 997.5 -> 993.0 frames; real video the same.
 SEEN_SHARE = 0.3
 #: The gait's period is found over the last GAIT_WINDOW seconds of the run, and the mirrored
 #: side reads the near side's recent values from them: a frame's cost does not grow with the
