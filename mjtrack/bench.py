@@ -36,7 +36,7 @@ import numpy as np
 from .evaluate import evaluate
 from .motions import MOTIONS
 from .options import STAGES
-from .result import load_npz, throughput
+from .result import load_npz, model_of, throughput
 from .run import run_sequence
 from .sequence import Sequence
 from .synth import synthesise
@@ -77,12 +77,13 @@ def clips_in(folder: Path) -> list[tuple[Path, Path | None]]:
 
 
 def measure(seq_dir: Path, params: str, *, options=None, direction=None, start=None) -> dict:
-    """Track a synthetic sequence and compare with its truth; returns the figures."""
-    seq = Sequence(seq_dir)
+    """Track a synthetic sequence and compare with its truth; returns the figures.
+    ``options``: [track] settings (tracker options, ``fit_limbs``, ...)."""
+    seq = Sequence(seq_dir, track=options or None)
     t0 = time.perf_counter()
-    res = run_sequence(seq, params=params, options=options or {}, direction=direction, start=start)
+    res = run_sequence(seq, params=params, direction=direction, start=start)
     wall = time.perf_counter() - t0
-    ev = evaluate(seq.model, res.arrays, load_npz(seq.truth_path(), "truth"))
+    ev = evaluate(model_of(res.arrays), res.arrays, load_npz(seq.truth_path(), "truth"))
     ms = res.arrays["ms"][1:]
     return {
         "params": len(res.params),

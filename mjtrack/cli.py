@@ -296,10 +296,23 @@ def _track(seq_path: Path, out: Path, *, stream=None, overrides=None, **kw):
     from .sequence import Sequence
 
     seq = Sequence(seq_path, track=overrides)
-    bar = Progress("track", len(seq.frames) - 1, stream)
+    bars: dict[str, Progress] = {}  # each begun at its first step (the fit comes first)
+
+    def progress(label: str):
+        def update(done: int, total: int) -> None:
+            if label not in bars:
+                bars[label] = Progress(label, total, stream)
+            bars[label].update(done, total)
+            if label == "fit limbs" and done >= total:
+                bars[label].close()
+
+        return update
+
     warnings = []
-    res = run_sequence(seq, warn=warnings.append, on_progress=bar.update, **kw)
-    bar.close()
+    res = run_sequence(seq, warn=warnings.append, on_progress=progress("track"),
+                       on_fit_progress=progress("fit limbs"), **kw)  # fmt: skip
+    if "track" in bars:
+        bars["track"].close()
     write_result(out, res.arrays)
     for w in warnings:
         print(f"warning: {w}", file=sys.stderr)
@@ -325,6 +338,8 @@ def _summary(res) -> str:
         "stages (median ms)   "
         + ", ".join(f"{n} {v:.2f}" for n, v in zip(a["stage_names"], stage, strict=True)),
     ]
+    if res.limbs is not None:
+        lines.append(f"limb lengths         {res.limbs.summary()}")
     if len(lost):
         lines.append(f"tracking lost from frame {a['frames'][lost[0]]}"
                      + (" (stopped there)" if bool(a["partial"]) else ""))  # fmt: skip
@@ -555,7 +570,7 @@ def _demo(args) -> int:
     from .evaluate import evaluate
     from .io import write_image
     from .overlay import draw_outline
-    from .result import load_npz
+    from .result import load_npz, model_of
 
     out: Path = args.out
     seq_dir = out / "seq"
@@ -590,7 +605,7 @@ def _demo(args) -> int:
     result_path = out / "result.npz"
     seq, res = _track(seq_dir, result_path, stream=_stream(args))
     print(_summary(res))
-    ev = evaluate(seq.model, res.arrays, load_npz(seq.truth_path(), "truth"))
+    ev = evaluate(model_of(res.arrays), res.arrays, load_npz(seq.truth_path(), "truth"))
     print(ev.summary())
     # A contact sheet of the tracked parts' outline over six frames.
     a = res.arrays

@@ -46,6 +46,10 @@ ANCHOR_SQUEEZE = 0.0
 #: one, so the search runs often and in vain (the shared walk: 40 searches, 2 taken, IoU
 #: 0.813 -> 0.812, 20% slower), and the silhouette rows tie the legs to the person there.
 FIND_LIMBS = False
+#: The limb-length fit over the first frames that init writes for real video (``[track]
+#: fit_limbs``, see :mod:`mjtrack.limbs`): off, since init has fitted the legs' lengths to
+#: the person's silhouette.
+FIT_LIMBS = 0
 #: How init's settings keep the joints in their ranges (TrackOptions.ranges): each step solved
 #: within them. The shared walk: mean IoU 0.814 -> 0.820 (min 0.692 -> 0.724), degraded
 #: frames 43 -> 7, since a shoulder or elbow held at its limit no longer leaves the rest
@@ -216,8 +220,9 @@ def initialise(folder: str | Path, *, frame: int | None = None, fovy: float = 50
         "body": {"model": "bundled", "height": float(height), "size": dims},
         "track": {"params": "full", "start": int(frame), "direction": "both", "silhouette": 1.0,
                   "refine": REFINE, "heading": HEADING, "anchor_squeeze": ANCHOR_SQUEEZE,
-                  "find_limbs": FIND_LIMBS, "ranges": RANGES, "sigma_rot": SIGMA_ROT,
-                  "coarse_tolerance": COARSE_TOLERANCE, "pitch_sigma": PITCH_SIGMA,
+                  "find_limbs": FIND_LIMBS, "fit_limbs": FIT_LIMBS, "ranges": RANGES,
+                  "sigma_rot": SIGMA_ROT, "coarse_tolerance": COARSE_TOLERANCE,
+                  "pitch_sigma": PITCH_SIGMA,
                   **({"keypoints": KEYPOINTS} if keypoints == "mediapipe" else {}),
                   "work_size": work_size(W, H, bottom - top)},
         "pose": {k: round(v, 3) for k, v in model.named(q, degrees=True).items()},

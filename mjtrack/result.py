@@ -35,7 +35,9 @@ camera_rot     (T, 3, 3)        camera rotation per frame (rows: right, down, fo
 keypoint_names (K,)             keypoint sites
 keypoints      (T, K, 3)        keypoint positions, m
 settings       ()               the settings used (TOML text)
-model_xml      ()               the body model (MJCF text)
+model_xml      ()               the body model tracked (MJCF text)
+limb_scale     ()               its limb lengths as a factor of the settings' body's
+                                (``[track] fit_limbs``; 1 where not fitted; optional)
 ============== ================ ===================================================
 
 ``truth.npz`` holds ``kind`` = "truth", ``schema``, ``qpos``, ``frames``, ``fps``,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -10,6 +11,8 @@ import numpy as np
 
 from .errors import MjtrackError
 from .io import write_npz
+from .limbs import MIN_FRAMES, LimbFit, fit_limb_scale
+from .model import BodyModel
 from .options import STAGES, FrameLog
 from .params import ParamSet, resolve
 from .result import SCHEMA_VERSION, keypoint_series
@@ -20,6 +23,8 @@ from .tracker import Tracker
 
 #: The longer side of the frames as tracked, pixels (``[track] work_size``; 0 for full size).
 WORK_SIZE = 640
+#: The frames the limb lengths are fitted over (``[track] fit_limbs``; see :mod:`mjtrack.limbs`).
+FIT_LIMBS = 45
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,6 +34,7 @@ class RunResult:
     track: Track
     params: ParamSet
     arrays: dict
+    limbs: LimbFit | None = None  # the fitted limb lengths, where they were fitted
 
 
 def run_sequence(
@@ -47,6 +53,7 @@ def run_sequence(
     checkpoint_every: int = 50,
     resume: bool = False,
     tracker_class: type[Tracker] = Tracker,
+    on_fit_progress: Callable[[int, int], None] | None = None,
 ) -> RunResult:
     """Track ``seq``; the arguments override its settings.
 
@@ -76,6 +83,9 @@ def run_sequence(
         Continue from ``checkpoint`` (made with the same settings) instead of from the start.
     tracker_class : type
         :class:`Tracker` or a subclass (``tools/one_step.py`` starts each step from the truth).
+    on_fit_progress : callable, optional
+        Called as the limb lengths are fitted (``[track] fit_limbs``) with the window's steps
+        done and expected in all; last with the two equal.
 
     A KeyboardInterrupt stops tracking cleanly: the result holds the frames done and says it is
     partial (``partial`` is true).
@@ -99,13 +109,8 @@ def run_sequence(
     bodies = ts.get("bodies")
     if isinstance(bodies, str):
         bodies = [b.strip() for b in bodies.split(",") if b.strip()]
-    pset = resolve(
-        seq.model,
-        spec,
-        side=side,
-        bodies=bodies,
-        where="--params" if params is not None else f"{where} params",
-    )
+    where_params = "--params" if params is not None else f"{where} params"
+    pset = resolve(seq.model, spec, side=side, bodies=bodies, where=where_params)
     opts = seq.track_options(**(options or {}))
     # Large frames are tracked at a working size (the result's cameras are the frames' own).
     size = seq.work_size(int(ts.get("work_size", WORK_SIZE)))
@@ -116,17 +121,51 @@ def run_sequence(
     if masks is not None:
         masks = _checked_masks(seq, masks, q0, camera_at(start), start, warn)
     keypoints = seq.keypoints(size) if opts.keypoints > 0 else None
-    tracker = tracker_class(seq.model, pset, options=opts, warn=warn, fps=seq.fps, masks=masks,
-                      keypoints=keypoints)  # fmt: skip
     frames = seq.frames if frames is None else frames
     if warn is not None:
         _warn_gaps(seq, frames, warn)
-    series = Series(tracker, frames, load, camera_at, q0, start=start,
-                    direction=direction, on_lost=on_lost)  # fmt: skip
+
+    def series_of(model: BodyModel, frames: list[int], warn, on_lost: str = on_lost) -> Series:
+        ps = pset if model is seq.model else resolve(model, spec, side=side, bodies=bodies,
+                                                     where=where_params)  # fmt: skip
+        tracker = tracker_class(model, ps, options=opts, warn=warn, fps=seq.fps, masks=masks,
+                                keypoints=keypoints)  # fmt: skip
+        return Series(tracker, frames, load, camera_at, q0, start=start, direction=direction,
+                      on_lost=on_lost)  # fmt: skip
+
+    model, fit = seq.model, None
+    window = _fit_window(frames, start, direction, int(ts.get("fit_limbs", FIT_LIMBS)))
+    if seq.body_size is not None and len(window) >= MIN_FRAMES:
+        steps, scales = len(window) - 1, []
+
+        def cost(scale: float) -> float:
+            k = len(scales)
+            scales.append(scale)
+            shown = None
+            if on_fit_progress is not None:  # three scales at least, a window's steps each
+
+                def shown(done: int, total: int) -> None:
+                    on_fit_progress(k * steps + steps * done // total, max(3, k + 1) * steps)
+
+            m = BodyModel.from_size(seq.body_size.scaled(scale))
+            tr = series_of(m, window, None, on_lost="continue").run(on_progress=shown)
+            if tr.partial:  # Ctrl-C while fitting: nothing is tracked yet, so stop here
+                raise KeyboardInterrupt
+            return float(np.mean([lg.residual for lg in tr.logs if lg.frame != start]))
+
+        t0 = time.perf_counter()
+        fit = fit_limb_scale(cost, len(window))
+        fit = dataclasses.replace(fit, seconds=time.perf_counter() - t0)
+        if on_fit_progress is not None:
+            on_fit_progress(len(scales) * steps, len(scales) * steps)
+        if fit.scale != 1.0:
+            model = BodyModel.from_size(seq.body_size.scaled(fit.scale))
+    series = series_of(model, frames, warn)
+    pset = series.tracker.params
     if series.total_steps == 0 and warn is not None:
         warn(f"{seq.folder}: no frames {direction} of the start frame {start} (frames "
              f"{frames[0]} to {frames[-1]}): the result holds the start frame only")  # fmt: skip
-    fingerprint = _fingerprint(seq, spec, start, direction, opts, frames, on_lost)
+    fingerprint = _fingerprint(seq, model, spec, start, direction, opts, frames, on_lost)
     if resume:
         if checkpoint is None or not checkpoint.exists():
             raise MjtrackError(f"--resume: no checkpoint {checkpoint} to resume from")
@@ -148,8 +187,22 @@ def run_sequence(
         raise MjtrackError(f"{seq.folder}: tracking produced non-finite poses")
     settings = dict(seq.settings)
     settings["track"] = {**ts, "params": spec, "start": start, "direction": direction, "side": side}
-    arrays = result_arrays(seq, tr, pset, settings)
-    return RunResult(tr, pset, arrays)
+    arrays = result_arrays(seq, tr, pset, settings, model=model)
+    arrays["limb_scale"] = np.float64(fit.scale if fit is not None else 1.0)
+    return RunResult(tr, pset, arrays, fit)
+
+
+def _fit_window(frames: list[int], start: int, direction: str, n: int) -> list[int]:
+    """The frames the limb lengths are fitted over: the start frame and up to ``n - 1``
+    after it in the tracked direction ("both": forwards, unless fewer frames lie that way);
+    none for ``n = 0``."""
+    if n <= 0 or start not in frames:
+        return []
+    i = frames.index(start)
+    ahead, behind = frames[i : i + n], frames[max(0, i - n + 1) : i + 1]
+    if direction == "backward" or (direction == "both" and len(behind) > len(ahead)):
+        return behind
+    return ahead
 
 
 def _warn_gaps(seq: Sequence, frames: list[int], warn) -> None:
@@ -192,14 +245,14 @@ def _checked_masks(seq: Sequence, masks, q0, camera, start: int, warn):
     return None
 
 
-def _fingerprint(seq: Sequence, spec, start, direction, opts, frames, on_lost) -> str:
+def _fingerprint(seq: Sequence, model, spec, start, direction, opts, frames, on_lost) -> str:
     """A digest of everything a run's result depends on (a checkpoint must match it)."""
     import hashlib
 
     from . import __version__
 
     text = repr((__version__, seq.settings, spec, start, direction, dataclasses.asdict(opts),
-                 list(frames), on_lost, seq.model.xml))  # fmt: skip
+                 list(frames), on_lost, model.xml))  # fmt: skip
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -220,8 +273,12 @@ def _truth_pose(seq: Sequence, frame: int, warn) -> np.ndarray:
     return truth["qpos"][list(truth["frames"]).index(frame)].copy()
 
 
-def result_arrays(seq: Sequence, tr: Track, pset: ParamSet, settings: dict) -> dict:
-    model = seq.model
+def result_arrays(
+    seq: Sequence, tr: Track, pset: ParamSet, settings: dict, *, model: BodyModel | None = None
+) -> dict:
+    """The result file's arrays (see :mod:`mjtrack.result`) of a track of ``seq`` with
+    ``model`` (default: the sequence's)."""
+    model = seq.model if model is None else model
     T = len(tr.frames)
     cams = [seq.camera_at(int(f)) for f in tr.frames]
     qvel = np.zeros((T, model.nv))

@@ -94,6 +94,8 @@ class Sequence:
         self._background: dict = {}  # frame size -> Background
         if "track" in cam:
             self._track = self._read_camera_track(self.folder / cam["track"])
+        #: The bundled body's dimensions (None for an MJCF file of the user's).
+        self.body_size: BodySize | None = None
         self.model = self._body_model()
         track = s.get("track", {})
         self.track_settings = track
@@ -129,6 +131,7 @@ class Sequence:
                 size = BodySize.from_height(body.get("height", 1.70), **body.get("size", {}))
             except MjtrackError as exc:
                 raise MjtrackError(f"{where} {exc}") from None
+            self.body_size = size
             return BodyModel.from_size(size)
         if "height" in body or "size" in body:
             raise MjtrackError(f"{where} height and size apply to the bundled model only")

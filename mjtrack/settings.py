@@ -152,6 +152,7 @@ SCHEMA: dict[str, dict[str, Callable[[Any], str | None]]] = {
         "symmetry_sigma": _number(0, 10, lo_open=True),
         "anchor": _number(0, 1e3),
         "work_size": _integer(0, 16384),
+        "fit_limbs": _integer(0, 1_000_000),
         "silhouette": _number(0, 1e3),
         "silhouette_gain": _number(0, 1e3, lo_open=True),
         "silhouette_samples": _integer(0, 100_000),

@@ -165,7 +165,7 @@ def test_silhouette_rows_pull_a_misaligned_start_back(fixed_camera_walk):
     truth = load_npz(seq_dir / "truth.npz", "truth")
     errors, warnings = {}, []
     for silhouette in (0.0, 1.0):
-        seq = Sequence(seq_dir, track={"silhouette": silhouette})
+        seq = Sequence(seq_dir, track={"silhouette": silhouette, "fit_limbs": 0})
         seq.q0 = seq.q0.copy()
         seq.q0[seq.model.joint_names.index("root_x")] += 0.05  # 5 cm off along the walk
         seq.q0[seq.model.joint_names.index("right_hip_flex")] += np.radians(8)
@@ -188,7 +188,7 @@ def test_with_silhouette_rows_the_floor_holds_a_walker(fixed_camera_walk):
     truth = load_npz(fixed_camera_walk / "truth.npz", "truth")
     errors, lowest, warnings = {}, {}, []
     for floor in (0.0, 2.0):
-        seq = Sequence(fixed_camera_walk, track={"silhouette": 1.0, "floor": floor})
+        seq = Sequence(fixed_camera_walk, track={"silhouette": 1.0, "floor": floor, "fit_limbs": 0})
         arrays = run_sequence(seq, warn=warnings.append).arrays
         errors[floor] = evaluate(seq.model, arrays, truth).mpjpe
         m = seq.model

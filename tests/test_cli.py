@@ -218,14 +218,19 @@ def test_bench_over_several_seeds_gives_their_means(tmp_path, capsys):
 
 
 def _bench_runs(monkeypatch) -> list:
-    """The (sequence folder's name, options) of each run the bench makes from now on."""
+    """The (sequence folder's name, [track] settings beyond its file's) of each run the bench
+    makes from now on."""
     from mjtrack import bench
+    from mjtrack.settings import read_settings
 
     seen = []
     real = bench.run_sequence
 
     def recording(seq, **kw):
-        seen.append((seq.folder.name, dict(kw["options"])))
+        own = read_settings(seq.settings_path).get("track", {})
+        seen.append(
+            (seq.folder.name, {k: v for k, v in seq.track_settings.items() if k not in own})
+        )
         return real(seq, **kw)
 
     monkeypatch.setattr(bench, "run_sequence", recording)

@@ -373,7 +373,9 @@ def test_the_floor_holds_a_squatters_feet(body_model, tmp_path):
     bvh = _with_offsets(BVH, {f"{s}{j}": f"0 -{v} 0" for s in ("Left", "Right")
                               for j, v in (("Leg", thigh), ("Foot", shin))})  # fmt: skip
     (tmp_path / "squat.bvh").write_text(bvh_text(_squat_frames(thigh, shin), bvh))
-    seq = Sequence(synthesise(tmp_path / "seq", mocap=tmp_path / "squat.bvh", frames=0))
+    seq = Sequence(
+        synthesise(tmp_path / "seq", mocap=tmp_path / "squat.bvh", frames=0), track={"fit_limbs": 0}
+    )
     low = {}
     for floor, contact in ((0.0, 0.0), (2.0, 0.0), (0.0, 0.5)):
         res = run_sequence(seq, params="full", options={"floor": floor, "contact": contact})
@@ -419,7 +421,9 @@ def test_a_board_moving_behind_a_jumper_does_not_drag_the_model(tmp_path):
     from mjtrack.sequence import Sequence
     from mjtrack.synth import synthesise
 
-    s = Sequence(synthesise(tmp_path / "seq", mocap=path, frames=290, clutter=True))
+    s = Sequence(
+        synthesise(tmp_path / "seq", mocap=path, frames=290, clutter=True), track={"fit_limbs": 0}
+    )
     frames = list(range(200, 290))
     res = run_sequence(s, params="full", start=200, frames=frames, warn=lambda m: None)
     truth = load_npz(s.truth_path(), "truth")

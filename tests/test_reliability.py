@@ -26,7 +26,7 @@ def cli(capsys, *argv):
 
 # --------------------------------------------------------------------------- honest status
 def test_person_swapped_for_background_is_lost_within_a_few_frames(synth_seq):
-    seq = Sequence(synth_seq("walk", frames=36, vanish=18))
+    seq = Sequence(synth_seq("walk", frames=36, vanish=18), track={"fit_limbs": 0})
     status = run_sequence(seq).arrays["status"]
     assert (status[:18] == "ok").all()
     lost = np.flatnonzero(status == "lost")
@@ -42,7 +42,9 @@ def test_clean_sequence_is_ok_throughout(synth_seq):
 def test_on_lost_stop_ends_the_result_and_says_so(synth_seq, tmp_path, capsys):
     seq = synth_seq("walk", frames=36, vanish=18)
     out = tmp_path / "r.npz"
-    status, stdout, _ = cli(capsys, "run", seq, "-o", out, "--on-lost", "stop", "-q")
+    status, stdout, _ = cli(
+        capsys, "run", seq, "-o", out, "--on-lost", "stop", "-q", "--set", "fit_limbs=0"
+    )
     assert status == 0
     r = load_npz(out, "result")
     assert bool(r["partial"]) and r["status"][-1] == "lost" and len(r["frames"]) < 36
@@ -357,7 +359,7 @@ def test_a_joint_resting_at_its_limit_is_not_a_degraded_frame(body_model):
 def test_a_run_resumed_in_its_second_pass_ends_as_an_uninterrupted_one(synth_seq, tmp_path):
     """A walk is tracked again once its gait period shows (TrackOptions.rewind): the
     checkpoint holds the period and the first pass's poses."""
-    seq = Sequence(synth_seq("walk", frames=60, size=(160, 120)))
+    seq = Sequence(synth_seq("walk", frames=60, size=(160, 120)), track={"fit_limbs": 0})
     whole = run_sequence(seq, params="full")
     logs = []
 
@@ -384,7 +386,7 @@ def test_after_a_turn_the_anchor_reference_is_renewed_and_a_resumed_run_keeps_it
     frame becomes the anchor's reference (TrackOptions.reanchor), and the checkpoint says so."""
     from mjtrack.tracker import Tracker
 
-    seq = Sequence(synth_seq("corner", frames=150))
+    seq = Sequence(synth_seq("corner", frames=150), track={"fit_limbs": 0})
     renewed = []
     set_reference = Tracker.set_reference
 

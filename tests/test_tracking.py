@@ -115,7 +115,7 @@ def test_a_walk_is_tracked_again_once_its_gait_period_shows(synth_seq, monkeypat
     the second pass gives every far joint the near side's value half a period apart."""
     from mjtrack.tracker import Tracker
 
-    seq = Sequence(synth_seq("walk", frames=90))
+    seq = Sequence(synth_seq("walk", frames=90), track={"fit_limbs": 0})
     truth = load_npz(seq.truth_path(), "truth")
     m = seq.model
     far = [m.model.jnt_qposadr[m.joint_id(n)] for n in m.joint_names if n.startswith("left_")]

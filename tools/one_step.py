@@ -102,7 +102,9 @@ def main(argv=None) -> int:
     ap.add_argument("--top", type=int, default=None, help="the worst N joints only")
     args = ap.parse_args(argv)
     try:
-        seq = Sequence(args.seq)
+        # The settings' body as it is: the limb-length fit would track its windows from the
+        # truth too, and the two runs would differ in their bodies as well as their steps.
+        seq = Sequence(args.seq, track={"fit_limbs": 0})
         if not seq.truth_path().exists():
             raise MjtrackError(f"{seq.truth_path()}: no ground truth (mjtrack synth writes it)")
         t = load_npz(seq.truth_path(), "truth")
