@@ -296,23 +296,24 @@ def _track(seq_path: Path, out: Path, *, stream=None, overrides=None, **kw):
     from .sequence import Sequence
 
     seq = Sequence(seq_path, track=overrides)
-    bars: dict[str, Progress] = {}  # each begun at its first step (the fit comes first)
+    bars: dict[str, Progress] = {}  # each begun at its first step: the fit's, then the track's
 
     def progress(label: str):
         def update(done: int, total: int) -> None:
             if label not in bars:
+                for bar in bars.values():  # the one before is done
+                    bar.close()
+                bars.clear()
                 bars[label] = Progress(label, total, stream)
             bars[label].update(done, total)
-            if label == "fit limbs" and done >= total:
-                bars[label].close()
 
         return update
 
     warnings = []
     res = run_sequence(seq, warn=warnings.append, on_progress=progress("track"),
                        on_fit_progress=progress("fit limbs"), **kw)  # fmt: skip
-    if "track" in bars:
-        bars["track"].close()
+    for bar in bars.values():
+        bar.close()
     write_result(out, res.arrays)
     for w in warnings:
         print(f"warning: {w}", file=sys.stderr)

@@ -99,7 +99,7 @@ def test_run_shows_the_fit_and_the_result_holds_it(synth_seq, tmp_path, capsys):
     out, err = capsys.readouterr()
     line = next(x for x in out.splitlines() if x.startswith("limb lengths"))
     assert "fitted over 30 frames" in line, line
-    assert "fit limbs [" in err and "track [" in err
+    assert err.count("fit limbs [") == 1 and err.count("track [") == 1, err  # a line each
     scale = load_npz(tmp_path / "r.npz", "result")["limb_scale"]
     assert f"x{float(scale):.3f} of the settings' body" in line
     assert main(["run", str(seq), "-o", str(tmp_path / "s.npz"), "--params", "walk", "-q",
