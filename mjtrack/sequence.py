@@ -94,9 +94,9 @@ class Sequence:
         self._background: dict = {}  # frame size -> Background
         if "track" in cam:
             self._track = self._read_camera_track(self.folder / cam["track"])
-        #: The bundled body's dimensions (None for an MJCF file of the user's).
-        self.body_size: BodySize | None = None
-        self.model = self._body_model()
+        #: The body model, and the bundled body's dimensions (None for an MJCF file of the
+        #: user's).
+        self.model, self.body_size = self._body_model()
         track = s.get("track", {})
         self.track_settings = track
         self.start = int(track.get("start", self.frames[0]))
@@ -122,7 +122,7 @@ class Sequence:
             )
         self.model.clip_to_range(self.q0)
 
-    def _body_model(self) -> BodyModel:
+    def _body_model(self) -> tuple[BodyModel, BodySize | None]:
         body = self.settings.get("body", {})
         where = f"{self.settings_path}: [body]"
         model = body.get("model", "bundled")
@@ -131,14 +131,13 @@ class Sequence:
                 size = BodySize.from_height(body.get("height", 1.70), **body.get("size", {}))
             except MjtrackError as exc:
                 raise MjtrackError(f"{where} {exc}") from None
-            self.body_size = size
-            return BodyModel.from_size(size)
+            return BodyModel.from_size(size), size
         if "height" in body or "size" in body:
             raise MjtrackError(f"{where} height and size apply to the bundled model only")
         path = (self.folder / model).resolve()
         if not path.is_file():
             raise MjtrackError(f"{where} model: no such MJCF file {path}")
-        return BodyModel.from_file(path)
+        return BodyModel.from_file(path), None
 
     def _read_camera_track(self, path: Path) -> dict[int, Camera]:
         try:

@@ -480,13 +480,17 @@ class Tracker(LimbSearch, PersonRows):
         feet = self._feet if whole else self._far_feet
         if not feet:
             return np.zeros(0), None
+        return d.site_xpos[feet, 2] - self._lowest_level(), self._height_rows(d, feet, basis)
+
+    def _height_rows(self, d: mujoco.MjData, sites, basis: np.ndarray) -> np.ndarray:
+        """The Jacobians (n, k) of the heights of ``sites`` (n,) in frame t."""
         m = self.model.model
         jac = np.empty((3, m.nv))
         rows = []
-        for i in feet:
+        for i in sites:
             mujoco.mj_jacSite(m, d, jac, None, i)
             rows.append(jac[2] @ basis)
-        return d.site_xpos[feet, 2] - self._lowest_level(), np.array(rows)
+        return np.array(rows)
 
     def _lowest_level(self) -> float:
         """The floor's height, m, less FLOOR_SLACK. The floor is the plane z = 0 (where
@@ -508,10 +512,8 @@ class Tracker(LimbSearch, PersonRows):
         z = d.site_xpos[feet, 2] - (self._lowest_level() + FLOOR_SLACK)
         i = int(np.argmin(z))
         h = float(z[i])
-        jac = np.empty((3, self.model.model.nv))
-        mujoco.mj_jacSite(self.model.model, d, jac, None, feet[i])
         fade = math.exp(-((max(h, 0.0) / CONTACT_FADE) ** 2))
-        return h, jac[2] @ basis, (o.contact / CONTACT_SIGMA) ** 2 * fade
+        return h, self._height_rows(d, [feet[i]], basis)[0], (o.contact / CONTACT_SIGMA) ** 2 * fade
 
     def _limb_radius(self) -> float:
         """Median capsule radius of the tracked bodies' geoms, m (for the smoothing scale)."""
