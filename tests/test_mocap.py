@@ -336,14 +336,14 @@ def test_a_retargeted_clip_tracks_within_bounds(tmp_path):
               for s in (0.5 + 0.5 * np.sin(np.linspace(0, 3 * np.pi, 40)))]  # fmt: skip
     (tmp_path / "c.bvh").write_text(bvh_text(frames))
     seq = synthesise(tmp_path / "seq", mocap=tmp_path / "c.bvh", frames=0)
-    from mjtrack.result import load_npz
+    from mjtrack.result import load_npz, model_of
     from mjtrack.run import run_sequence
     from mjtrack.sequence import Sequence
 
     s = Sequence(seq)
     assert s.track_settings["params"] == "full"
     res = run_sequence(s, params="side")
-    ev = evaluate(s.model, res.arrays, load_npz(s.truth_path(), "truth"))
+    ev = evaluate(model_of(res.arrays), res.arrays, load_npz(s.truth_path(), "truth"))
     assert ev.frames == 40
     assert ev.joint_rmse < 4.0, ev.summary()
     assert ev.mpjpe < 40.0, ev.summary()

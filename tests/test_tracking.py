@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mjtrack.evaluate import evaluate
-from mjtrack.result import load_npz
+from mjtrack.result import load_npz, model_of
 from mjtrack.run import run_sequence
 from mjtrack.sequence import Sequence
 
@@ -12,7 +12,8 @@ from mjtrack.sequence import Sequence
 def track(seq_dir, **kw):
     seq = Sequence(seq_dir)
     res = run_sequence(seq, **kw)
-    return seq, res, evaluate(seq.model, res.arrays, load_npz(seq.truth_path(), "truth"))
+    # (the body tracked: the settings' with its limb lengths fitted, see [track] fit_limbs)
+    return seq, res, evaluate(model_of(res.arrays), res.arrays, load_npz(seq.truth_path(), "truth"))
 
 
 @pytest.mark.parametrize("motion", ["walk", "stairs", "chair", "corner"])
@@ -72,7 +73,7 @@ def test_backward_and_both_directions_join_into_one_series(synth_seq):
     a = res.arrays
     np.testing.assert_array_equal(a["frames"], np.arange(30))
     np.testing.assert_array_equal(a["qpos"][15], truth["qpos"][15])
-    ev = evaluate(seq.model, a, truth)
+    ev = evaluate(model_of(a), a, truth)
     assert ev.joint_rmse < 2.0, ev.summary()
     assert a["status"][15] == "ok" and a["iterations"][15] == 0  # the start frame
     # Velocities are in forward time on both halves: q[t+1] - q[t] = qvel[t] / fps.
@@ -84,7 +85,7 @@ def test_backward_and_both_directions_join_into_one_series(synth_seq):
 def test_backward_tracking_alone(synth_seq):
     seq = Sequence(synth_seq("walk", frames=30))
     res = run_sequence(seq, start=29, direction="backward")
-    ev = evaluate(seq.model, res.arrays, load_npz(seq.truth_path(), "truth"))
+    ev = evaluate(model_of(res.arrays), res.arrays, load_npz(seq.truth_path(), "truth"))
     assert ev.frames == 30 and ev.joint_rmse < 2.0, ev.summary()
 
 
